@@ -1,0 +1,17 @@
+#!/usr/bin/env bash
+# Learning benchmark for MountainCar DQN: the faithful tutorial recipe and the `algo=dqn env=mountaincar`
+# defaults, seeds 0 1 2, 150,000 iterations each, JOBS runs at a time (default 2: one per core here).
+# Each run is a normal run directory; the table is printed by benchmarks/summarize.py.
+#   bash benchmarks/learning_dqn_mountaincar.sh [OUT_DIR]
+set -euo pipefail
+cd "$(dirname "$0")/.."
+out=${1:-outputs/benchmarks/dqn_mountaincar}
+jobs=${JOBS:-2}
+runs=()
+for seed in 0 1 2; do
+  runs+=("tutorial $seed experiment=mountaincar_dqn_tutorial")
+  runs+=("defaults $seed algo=dqn env=mountaincar")
+done
+printf '%s\n' "${runs[@]}" | xargs -P "$jobs" -L 1 sh -c \
+  'python src/train.py $2 seed=$1 trainer.progress_bar=false hydra.run.dir='"$out"'/$0/seed_$1 > '"$out"'.$0.$1.log 2>&1'
+python benchmarks/summarize.py "$out"/tutorial "$out"/defaults

@@ -1,0 +1,28 @@
+# DQN (rlpipe/algos/dqn.py). These defaults improve on the tutorial (experiment=mountaincar_dqn_tutorial,
+# which sets the TF-Agents values); README "Why the defaults differ" says why each one differs.
+name: dqn
+builder: rlpipe.algos.dqn.make_agent
+frames_per_batch: 4       # env steps collected per iteration (tutorial: collect_steps_per_iteration)
+updates_per_batch: 1      # gradient steps per iteration
+batch_size: 256
+buffer_size: 100000       # FIFO: the oldest transition is overwritten first
+init_random_frames: 10000 # uniform random policy before training starts
+lr: 5.0e-4
+lr_end_factor: 0.1        # learning rate decays linearly to lr * lr_end_factor over the run (1.0: constant)
+gamma: 0.99
+loss_function: l2         # squared TD error (TF-Agents element_wise_squared_loss); smooth_l1 for Huber
+double_dqn: true
+max_grad_norm: null
+target_update:
+  period: 1000            # hard update: target <- online every `period` gradient steps
+  tau: null               # set for a soft (Polyak) update every step instead
+exploration:              # epsilon-greedy, annealed linearly per gradient step
+  eps_init: 1.0
+  eps_end: 0.01
+  annealing_steps: 25000
+  base_epsilon: 0.0       # floor: random with prob eps + (1 - eps) * base_epsilon
+q_network:
+  num_cells: [100, 50]
+  init: tf_agents         # VarianceScaling(2.0) hidden, U(-0.03, 0.03) output, bias -0.2; or torch_default
+  output_weight_range: 0.03
+  output_bias: -0.2

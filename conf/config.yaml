@@ -1,0 +1,32 @@
+# Entry config of src/train.py. Groups mirror src/rlpipe: algo/ -> rlpipe/algos/<name>.py,
+# env/ -> rlpipe/envs.py, collector/ -> a TorchRL collector, logger/ -> rlpipe/run_outputs.py.
+defaults:
+  - algo: dqn
+  - env: mountaincar
+  - collector: sync
+  - logger: csv
+  - _self_
+  - experiment: null   # named, exact recipes: experiment=mountaincar_dqn_tutorial
+
+seed: 0
+
+trainer:               # rlpipe/trainer.py
+  iterations: 150000   # each: one collector batch (algo.frames_per_batch) + algo.updates_per_batch updates
+  eval_every: 1000     # iterations between greedy evaluations
+  eval_episodes: 10
+  final_eval_episodes: 100
+  log_every: 200
+  checkpoint_every: 10000
+  keep_checkpoints: 3
+  compile: true        # torch.compile the update step (~25 s once; about 1.6x faster updates here)
+  torch_threads: 1     # small networks: one thread per run is fastest and lets runs share cores
+  progress_bar: true
+
+hydra:
+  run:
+    dir: outputs/${now:%Y-%m-%d}/${now:%H-%M-%S}
+  sweep:
+    dir: outputs/multirun/${now:%Y-%m-%d}/${now:%H-%M-%S}
+    subdir: ${hydra.job.num}
+  job:
+    chdir: false

@@ -1,0 +1,1 @@
+"""rlpipe: a Hydra-configured RL training pipeline on TorchRL, TensorDict and Gymnasium."""

@@ -1,0 +1,53 @@
+"""What an algorithm module hands the generic trainer.
+
+An algorithm (`rlpipe.algos.<name>.make_agent`) builds these parts from its config; the trainer
+only ever calls them. Off-policy algorithms bring a replay buffer and a target updater; on-policy
+ones leave both `None` and train on each fresh batch.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import torch
+from tensordict.nn import TensorDictModuleBase
+from torchrl.data import ReplayBuffer
+from torchrl.objectives import LossModule, TargetNetUpdater
+
+
+class ConfigError(ValueError):
+    """A config value that cannot work; the message names the key and what is allowed."""
+
+
+@dataclass
+class Agent:
+    policy: TensorDictModuleBase  # deterministic: evaluation and deployment
+    collect_policy: TensorDictModuleBase  # what the collector acts with (exploration included)
+    loss: LossModule  # holds the networks (and target networks) being trained
+    optimizer: torch.optim.Optimizer
+    frames_per_batch: int  # frames the collector gathers per trainer iteration
+    updates_per_batch: int = 1  # gradient steps per iteration
+    replay_buffer: ReplayBuffer | None = None
+    init_random_frames: int = 0  # frames from a uniform random policy before training starts
+    target_updater: TargetNetUpdater | None = None
+    schedules: list[Any] = field(default_factory=list)  # `.step()` once per gradient step
+    max_grad_norm: float | None = None
+    metrics: Callable[[], dict[str, float]] = dict  # algorithm-specific values to log (e.g. epsilon)
+    postproc: Callable | None = None  # applied by the collector to each batch (e.g. keep what replay needs)
+
+    def state_dict(self) -> dict[str, Any]:
+        return {
+            "loss": self.loss.state_dict(),
+            "collect_policy": self.collect_policy.state_dict(),
+            "optimizer": self.optimizer.state_dict(),
+            "schedules": [s.state_dict() for s in self.schedules],
+        }
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        self.loss.load_state_dict(state["loss"])
+        self.collect_policy.load_state_dict(state["collect_policy"])
+        self.optimizer.load_state_dict(state["optimizer"])
+        for schedule, schedule_state in zip(self.schedules, state["schedules"], strict=True):
+            schedule.load_state_dict(schedule_state)

@@ -1,0 +1,70 @@
+"""DQN: a Q-network, epsilon-greedy collection, TorchRL's `DQNLoss` over a uniform FIFO replay
+buffer, and a hard target-network update. Configured by `conf/algo/dqn.yaml`."""
+
+from __future__ import annotations
+
+import torch
+from omegaconf import DictConfig
+from tensordict.nn import TensorDictSequential
+from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
+from torchrl.envs import EnvBase
+from torchrl.modules import EGreedyModule, QValueActor
+from torchrl.objectives import DQNLoss, HardUpdate, SoftUpdate, ValueEstimators
+
+from rlpipe.agent import Agent, ConfigError
+from rlpipe.envs import is_discrete, observation_size
+from rlpipe.networks import init_tf_agents_q_network, mlp
+
+# What a transition needs for the TD target; the Q-values the policy wrote are not stored.
+_STORED_KEYS = ["observation", "action", ("next", "observation"), ("next", "reward"),
+                ("next", "terminated"), ("next", "truncated"), ("next", "done")]
+
+
+def make_agent(cfg: DictConfig, env: EnvBase, total_updates: int) -> Agent:
+    action_spec = env.full_action_spec_unbatched["action"]
+    if not is_discrete(action_spec):
+        raise ConfigError(f"algo=dqn needs a discrete action space; this env's actions are {action_spec.__class__.__name__} "
+                          f"{tuple(action_spec.shape)}, continuous (use algo=a2c)")
+
+    net = mlp(observation_size(env), int(action_spec.n), list(cfg.q_network.num_cells))
+    if cfg.q_network.init == "tf_agents":
+        init_tf_agents_q_network(net, cfg.q_network.output_weight_range, cfg.q_network.output_bias)
+    q_actor = QValueActor(net, in_keys=["observation"], spec=action_spec)
+
+    exploration = EGreedyModule(action_spec, eps_init=float(cfg.exploration.eps_init), eps_end=float(cfg.exploration.eps_end),
+                                annealing_num_steps=cfg.exploration.annealing_steps)
+    explorers = [exploration]
+    floor = float(cfg.exploration.base_epsilon)
+    if floor > 0:
+        # The tutorial wraps its decaying epsilon around TF-Agents' own 0.1-greedy collect policy:
+        # random with prob eps(t), else random with prob `floor`. Two EGreedy layers are exactly that.
+        explorers.insert(0, EGreedyModule(action_spec, eps_init=floor, eps_end=floor, annealing_num_steps=1))
+    collect_policy = TensorDictSequential(q_actor, *explorers)
+
+    loss = DQNLoss(q_actor, loss_function=cfg.loss_function, delay_value=True, double_dqn=cfg.double_dqn,
+                   action_space=action_spec)
+    loss.make_value_estimator(ValueEstimators.TD0, gamma=cfg.gamma)
+    if cfg.target_update.tau is None:
+        target_updater = HardUpdate(loss, value_network_update_interval=cfg.target_update.period)
+    else:
+        target_updater = SoftUpdate(loss, tau=cfg.target_update.tau)
+
+    optimizer = torch.optim.Adam(loss.parameters(), lr=cfg.lr)
+    schedules = [exploration]
+    if cfg.lr_end_factor != 1.0:  # linear decay of the learning rate over the run
+        schedules.append(torch.optim.lr_scheduler.LinearLR(optimizer, 1.0, cfg.lr_end_factor, total_iters=total_updates))
+
+    replay_buffer = TensorDictReplayBuffer(storage=LazyTensorStorage(cfg.buffer_size), batch_size=cfg.batch_size)
+
+    def metrics() -> dict[str, float]:
+        # Probability that the collector acts uniformly at random (the schedule plus any floor).
+        eps = float(exploration.eps)
+        return {"epsilon": eps + (1.0 - eps) * floor}
+
+    return Agent(
+        policy=q_actor, collect_policy=collect_policy, loss=loss, optimizer=optimizer,
+        frames_per_batch=cfg.frames_per_batch, updates_per_batch=cfg.updates_per_batch,
+        replay_buffer=replay_buffer, init_random_frames=cfg.init_random_frames,
+        target_updater=target_updater, schedules=schedules, max_grad_norm=cfg.max_grad_norm, metrics=metrics,
+        postproc=lambda batch: batch.select(*_STORED_KEYS),
+    )

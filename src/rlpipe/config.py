@@ -1,0 +1,51 @@
+"""Config checks that run before any env, network or worker is built.
+
+Each failure is one `ConfigError` line naming the key, its value and what is allowed.
+"""
+
+from __future__ import annotations
+
+from omegaconf import DictConfig
+
+from rlpipe.agent import ConfigError
+
+
+def _need(ok: bool, key: str, value, allowed: str) -> None:
+    if not ok:
+        raise ConfigError(f"{key}={value!r} is out of range: it must be {allowed}")
+
+
+def check_config(cfg: DictConfig) -> None:
+    t, algo, env = cfg.trainer, cfg.algo, cfg.env
+    for key in ("iterations", "eval_every", "eval_episodes", "final_eval_episodes", "log_every", "checkpoint_every"):
+        _need(int(t[key]) >= 1, f"trainer.{key}", t[key], "an integer >= 1")
+    _need(int(env.num_envs) >= 1, "env.num_envs", env.num_envs, "an integer >= 1")
+    _need(int(env.max_episode_steps) >= 1, "env.max_episode_steps", env.max_episode_steps, "an integer >= 1")
+
+    _need(algo.lr > 0, "algo.lr", algo.lr, "> 0")
+    _need(0 < algo.gamma <= 1, "algo.gamma", algo.gamma, "in (0, 1]")
+    _need(algo.frames_per_batch >= 1, "algo.frames_per_batch", algo.frames_per_batch, "an integer >= 1")
+    _need(algo.frames_per_batch % env.num_envs == 0, "algo.frames_per_batch", algo.frames_per_batch,
+          f"a multiple of env.num_envs={env.num_envs}")
+    _need(algo.updates_per_batch >= 1, "algo.updates_per_batch", algo.updates_per_batch, "an integer >= 1")
+    if algo.get("max_grad_norm") is not None:
+        _need(algo.max_grad_norm > 0, "algo.max_grad_norm", algo.max_grad_norm, "> 0 or null")
+    if "lr_end_factor" in algo:
+        _need(0 <= algo.lr_end_factor <= 1, "algo.lr_end_factor", algo.lr_end_factor, "in [0, 1]")
+    if "buffer_size" in algo:
+        _need(algo.buffer_size >= 1, "algo.buffer_size", algo.buffer_size, "an integer >= 1")
+        _need(1 <= algo.batch_size <= algo.buffer_size, "algo.batch_size", algo.batch_size,
+              f"between 1 and algo.buffer_size={algo.buffer_size}")
+        _need(algo.init_random_frames >= 0, "algo.init_random_frames", algo.init_random_frames, ">= 0")
+    if "exploration" in algo:
+        x = algo.exploration
+        for key in ("eps_init", "eps_end", "base_epsilon"):
+            _need(0 <= x[key] <= 1, f"algo.exploration.{key}", x[key], "in [0, 1]")
+        _need(x.eps_end <= x.eps_init, "algo.exploration.eps_end", x.eps_end,
+              f"<= algo.exploration.eps_init={x.eps_init}")
+        _need(x.annealing_steps >= 1, "algo.exploration.annealing_steps", x.annealing_steps, "an integer >= 1")
+    if "target_update" in algo:
+        if algo.target_update.tau is None:
+            _need(algo.target_update.period >= 1, "algo.target_update.period", algo.target_update.period, ">= 1")
+        else:
+            _need(0 < algo.target_update.tau <= 1, "algo.target_update.tau", algo.target_update.tau, "in (0, 1]")

@@ -1,0 +1,87 @@
+"""Environments: Gymnasium envs through TorchRL, with the training-only transforms (reward shaping,
+truncation-as-termination) that `conf/env/*.yaml` switch on and off."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import torch
+from hydra.utils import instantiate
+from omegaconf import DictConfig
+from tensordict import TensorDictBase
+from torchrl.envs import Compose, EnvBase, GymEnv, GymWrapper, Transform, TransformedEnv
+
+
+class MountainCarShaping(Transform):
+    """r' = r + position_coef * (position + position_offset) + velocity_coef * |velocity|.
+
+    Read from the observation after the step, as the tutorial's gym `RewardWrapper` reads
+    `unwrapped.state` after stepping (MountainCar's observation is that state, cast to float32).
+    TorchRL ships reward scaling and clipping but no observation-dependent shaping, hence this class.
+    """
+
+    def __init__(self, position_coef: float = 0.1, position_offset: float = 1.2, velocity_coef: float = 0.1):
+        super().__init__(in_keys=["observation", "reward"], out_keys=["reward"])
+        self.position_coef = position_coef
+        self.position_offset = position_offset
+        self.velocity_coef = velocity_coef
+
+    def _step(self, tensordict: TensorDictBase, next_tensordict: TensorDictBase) -> TensorDictBase:
+        obs = next_tensordict.get("observation")
+        bonus = self.position_coef * (obs[..., :1] + self.position_offset) + self.velocity_coef * obs[..., 1:2].abs()
+        next_tensordict.set("reward", next_tensordict.get("reward") + bonus)
+        return next_tensordict
+
+
+class TruncationAsTermination(Transform):
+    """Marks time-limit truncations as terminal, so value targets do not bootstrap through them.
+
+    This is what TF-Agents' `suite_gym.wrap_env` does to gym's TimeLimit `done` (the tutorial's
+    training env); TorchRL keeps the two signals apart, which is the correct default.
+    """
+
+    def __init__(self):
+        super().__init__(in_keys=["terminated", "truncated"], out_keys=["terminated"])
+
+    def _step(self, tensordict: TensorDictBase, next_tensordict: TensorDictBase) -> TensorDictBase:
+        next_tensordict.set("terminated", next_tensordict.get("terminated") | next_tensordict.get("truncated"))
+        return next_tensordict
+
+
+def _gym_env(cfg: DictConfig, num_envs: int, render_mode: str | None) -> EnvBase:
+    kwargs = dict(cfg.get("kwargs") or {})
+    make = dict(max_episode_steps=cfg.max_episode_steps, render_mode=render_mode, **kwargs)
+    if num_envs == 1:
+        return GymEnv(cfg.name, categorical_action_encoding=True, **make)
+    # Several copies stepped in one call: TorchRL's per-call cost, not the physics, dominates cheap
+    # envs (shared/FACTS.md), so a synchronous Gymnasium vector env amortises it. DISABLED autoreset
+    # lets TorchRL reset finished copies itself, so `next` always holds the true final observation.
+    vector = gym.vector.SyncVectorEnv(
+        [lambda: gym.make(cfg.name, **make)] * num_envs, autoreset_mode=gym.vector.AutoresetMode.DISABLED
+    )
+    return GymWrapper(vector, categorical_action_encoding=True)
+
+
+def make_env(
+    cfg: DictConfig, *, train: bool, seed: int, num_envs: int | None = None, render_mode: str | None = None
+) -> EnvBase:
+    """The training env (shaped, `cfg.num_envs` copies) or an evaluation env (true reward).
+
+    `num_envs` overrides the copy count; evaluation uses one copy per episode it runs at once.
+    """
+    num_envs = cfg.num_envs if num_envs is None else num_envs
+    transforms = []
+    if train and cfg.get("reward_shaping") is not None:
+        transforms.append(instantiate(cfg.reward_shaping))
+    if train and cfg.get("truncation_is_terminal", False):
+        transforms.append(TruncationAsTermination())
+    env = TransformedEnv(_gym_env(cfg, num_envs, render_mode), Compose(*transforms))
+    env.set_seed(seed)
+    return env
+
+
+def observation_size(env: EnvBase) -> int:
+    return int(env.observation_spec["observation"].shape[-1])
+
+
+def is_discrete(spec) -> bool:
+    return spec.dtype in (torch.int64, torch.int32, torch.bool) or hasattr(spec, "n")

@@ -1,0 +1,113 @@
+"""What a run leaves in its directory: metrics CSV (+ TensorBoard), checkpoints, curve, summary.
+
+Every file is written to a temporary name, fsynced and renamed, so a crash never leaves a
+half-written checkpoint or summary behind.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import os
+import platform
+import tempfile
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import torch
+
+METRIC_COLUMNS = ["iteration", "frames", "loss", "epsilon", "eval_return_mean", "eval_return_std",
+                  "wall_time_s", "iterations_per_s"]
+
+
+def atomic_write(path: Path, write: Callable[[Any], None], mode: str = "wb") -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, mode) as f:
+            write(f)
+            f.flush()
+            os.fsync(f.fileno())
+        os.chmod(tmp, 0o644)  # mkstemp creates 0600 files
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def save_checkpoint(path: Path, state: dict[str, Any]) -> None:
+    atomic_write(path, lambda f: torch.save(state, f))
+
+
+def load_checkpoint(path: Path) -> dict[str, Any]:
+    return torch.load(path, weights_only=True)  # never unpickle arbitrary objects
+
+
+def write_json(path: Path, data: dict[str, Any]) -> None:
+    atomic_write(path, lambda f: json.dump(data, f, indent=2, sort_keys=True), mode="w")
+
+
+def versions() -> dict[str, str]:
+    import gymnasium
+    import hydra
+    import tensordict
+    import torchrl
+
+    return {"python": platform.python_version(), "torch": torch.__version__, "torchrl": torchrl.__version__,
+            "tensordict": tensordict.__version__, "gymnasium": gymnasium.__version__, "hydra": hydra.__version__}
+
+
+class MetricsLog:
+    """One CSV row per logged iteration (always), mirrored to a TorchRL logger when configured.
+
+    TorchRL's own `CSVLogger` writes one file per scalar; a single table is easier to read and plot.
+    """
+
+    def __init__(self, path: Path, logger=None):
+        self.path = path
+        self.logger = logger
+        new = not path.exists()
+        self._file = open(path, "a", newline="")
+        self._writer = csv.DictWriter(self._file, fieldnames=METRIC_COLUMNS, extrasaction="ignore")
+        if new:
+            self._writer.writeheader()
+
+    def log(self, row: dict[str, float]) -> None:
+        self._writer.writerow({k: ("" if v is None else v) for k, v in row.items()})
+        self._file.flush()
+        if self.logger is not None:
+            for key, value in row.items():
+                if key not in ("iteration", "frames") and value is not None:
+                    self.logger.log_scalar(key, value, step=int(row["frames"]))
+
+    def close(self) -> None:
+        self._file.close()
+
+
+def read_metrics(path: Path) -> list[dict[str, float | None]]:
+    with open(path, newline="") as f:
+        return [{k: (float(v) if v != "" else None) for k, v in row.items()} for row in csv.DictReader(f)]
+
+
+def plot_curve(metrics_csv: Path, png: Path, *, title: str, ylim: list[float] | None, baseline: float | None) -> None:
+    """Average eval return vs iteration, as the tutorial plots it, with the random policy as a line."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    rows = [r for r in read_metrics(metrics_csv) if r["eval_return_mean"] is not None]
+    fig, ax = plt.subplots(figsize=(7, 4.2))
+    ax.plot([r["iteration"] for r in rows], [r["eval_return_mean"] for r in rows], label="greedy policy")
+    if baseline is not None and math.isfinite(baseline):
+        ax.axhline(baseline, color="grey", linestyle="--", label="random policy")
+    ax.set(xlabel="Iterations", ylabel="Average Return", title=title)
+    if ylim:
+        ax.set_ylim(*ylim)
+    ax.grid(True)
+    ax.legend(loc="lower right")
+    fig.tight_layout()
+    atomic_write(png, lambda f: fig.savefig(f, format="png", dpi=100))
+    plt.close(fig)
