@@ -8,11 +8,12 @@ from omegaconf import DictConfig
 from tensordict.nn import TensorDictSequential
 from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 from torchrl.envs import EnvBase
-from torchrl.modules import EGreedyModule, QValueActor
+from torchrl.modules import QValueActor
 from torchrl.objectives import DQNLoss, HardUpdate, SoftUpdate, ValueEstimators
 
 from rlpipe.agent import Agent, ConfigError
 from rlpipe.envs import is_discrete, observation_size
+from rlpipe.exploration import LinearEGreedyModule
 from rlpipe.networks import init_tf_agents_q_network, mlp
 
 # What a transition needs for the TD target; the Q-values the policy wrote are not stored.
@@ -31,14 +32,14 @@ def make_agent(cfg: DictConfig, env: EnvBase, total_updates: int) -> Agent:
         init_tf_agents_q_network(net, cfg.q_network.output_weight_range, cfg.q_network.output_bias)
     q_actor = QValueActor(net, in_keys=["observation"], spec=action_spec)
 
-    exploration = EGreedyModule(action_spec, eps_init=float(cfg.exploration.eps_init), eps_end=float(cfg.exploration.eps_end),
+    exploration = LinearEGreedyModule(action_spec, eps_init=float(cfg.exploration.eps_init), eps_end=float(cfg.exploration.eps_end),
                                 annealing_num_steps=cfg.exploration.annealing_steps)
     explorers = [exploration]
     floor = float(cfg.exploration.base_epsilon)
     if floor > 0:
         # The tutorial wraps its decaying epsilon around TF-Agents' own 0.1-greedy collect policy:
         # random with prob eps(t), else random with prob `floor`. Two EGreedy layers are exactly that.
-        explorers.insert(0, EGreedyModule(action_spec, eps_init=floor, eps_end=floor, annealing_num_steps=1))
+        explorers.insert(0, LinearEGreedyModule(action_spec, eps_init=floor, eps_end=floor, annealing_num_steps=1))
     collect_policy = TensorDictSequential(q_actor, *explorers)
 
     loss = DQNLoss(q_actor, loss_function=cfg.loss_function, delay_value=True, double_dqn=cfg.double_dqn,

@@ -1,0 +1,67 @@
+"""Config composition and the one-line errors for bad input."""
+
+from __future__ import annotations
+
+import pytest
+from conftest import SMALL, compose_config, run_train
+from omegaconf import OmegaConf
+
+from rlpipe.agent import ConfigError
+from rlpipe.config import check_config
+
+
+@pytest.mark.parametrize("overrides", [
+    [], ["algo=dqn", "env=mountaincar"], ["env=cartpole"], ["logger=tensorboard"],
+    ["experiment=mountaincar_dqn_tutorial"],
+])
+def test_every_option_composes_and_passes_the_checks(overrides):
+    cfg = compose_config(overrides)
+    check_config(cfg)
+    assert OmegaConf.missing_keys(cfg) == set()
+
+
+def test_tutorial_experiment_is_the_tutorial_as_it_ran():
+    cfg = compose_config(["experiment=mountaincar_dqn_tutorial"])
+    assert (cfg.algo.gamma, cfg.algo.exploration.base_epsilon, cfg.env.truncation_is_terminal) == (1.0, 0.1, True)
+    assert (cfg.algo.lr, cfg.algo.batch_size, cfg.algo.buffer_size, cfg.algo.init_random_frames) == (5e-4, 256, 100_000, 10_000)
+    assert (cfg.algo.frames_per_batch, cfg.env.num_envs, cfg.algo.updates_per_batch) == (4, 1, 1)
+    assert cfg.algo.target_update.period == 1000 and cfg.algo.exploration.annealing_steps == 25_000
+    assert cfg.algo.double_dqn is False and cfg.algo.max_grad_norm is None and cfg.algo.lr_end_factor == 1.0
+    assert cfg.trainer.iterations == 150_000 and cfg.trainer.eval_every == 1000 and cfg.trainer.eval_episodes == 10
+    assert cfg.trainer.log_every == 200 and list(cfg.env.plot_ylim) == [-250, 50]
+
+
+@pytest.mark.parametrize("override, key", [
+    ("algo.lr=0", "algo.lr"), ("algo.lr=-1e-3", "algo.lr"),
+    ("algo.batch_size=200000", "algo.batch_size"),
+    ("algo.exploration.eps_end=1.0", "algo.exploration.eps_end"),  # above eps_init=1.0? equal is allowed
+    ("trainer.iterations=0", "trainer.iterations"),
+    ("algo.gamma=0", "algo.gamma"), ("algo.gamma=1.5", "algo.gamma"),
+    ("env.num_envs=0", "env.num_envs"), ("algo.frames_per_batch=6", "algo.frames_per_batch"),
+])
+def test_invalid_values_name_the_key(override, key):
+    overrides = [override, "algo.exploration.eps_init=0.5"] if "eps_end" in override else [override]
+    with pytest.raises(ConfigError, match=key.replace(".", r"\.")):
+        check_config(compose_config(overrides))
+
+
+def test_bad_value_stops_the_run_with_one_line_before_training(tmp_path):
+    proc = run_train([*SMALL, "algo.lr=-1", f"hydra.run.dir={tmp_path}/run"], cwd=tmp_path)
+    assert proc.returncode == 2
+    lines = [line for line in proc.stderr.strip().splitlines() if line.strip()]
+    assert lines == ["config error: algo.lr=-1 is out of range: it must be > 0"]
+    assert not (tmp_path / "run" / "metrics.csv").exists()
+
+
+def test_unknown_group_option_lists_what_exists(tmp_path):
+    proc = run_train(["env=mountaincat"], cwd=tmp_path)
+    assert proc.returncode != 0
+    assert "Could not find 'env/mountaincat'" in proc.stderr
+    assert "mountaincar" in proc.stderr and "cartpole" in proc.stderr
+
+
+def test_dqn_on_continuous_actions_is_one_line(tmp_path):
+    proc = run_train([*SMALL, "env.name=MountainCarContinuous-v0", "env.max_episode_steps=999", "env.num_envs=1",
+                      "env.reward_shaping=null", f"hydra.run.dir={tmp_path}/run"], cwd=tmp_path)
+    assert proc.returncode == 2
+    assert proc.stderr.strip().splitlines()[-1].startswith("config error: algo=dqn needs a discrete action space")

@@ -1,0 +1,89 @@
+"""Exploration schedule, Q-network initialisation and the replay buffer of the DQN recipe."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+import torch
+from conftest import compose_config
+from tensordict import TensorDict
+
+from rlpipe.algos.dqn import make_agent
+from rlpipe.envs import make_env
+from rlpipe.networks import init_tf_agents_q_network, keras_variance_scaling_, mlp
+
+
+def _agent(overrides=()):
+    cfg = compose_config(["env.num_envs=1", *overrides])
+    env = make_env(cfg.env, train=True, seed=0)
+    return make_agent(cfg.algo, env, total_updates=1000), env
+
+
+@pytest.mark.parametrize("steps, expected", [(0, 1.0), (12_500, 0.505), (25_000, 0.01), (30_000, 0.01)])
+def test_epsilon_decays_linearly_per_gradient_step(steps, expected):
+    agent, _ = _agent()
+    exploration = agent.schedules[0]
+    exploration.step(steps)
+    assert float(exploration.eps) == pytest.approx(expected, abs=1e-4)
+    assert agent.metrics()["epsilon"] == pytest.approx(expected, abs=1e-4)
+
+
+def test_exploration_floor_gives_the_tutorials_random_action_rate():
+    agent, env = _agent(["algo.exploration.base_epsilon=0.1"])
+    agent.schedules[0].step(30_000)  # eps(t) at its end value 0.01
+    assert agent.metrics()["epsilon"] == pytest.approx(0.01 + 0.99 * 0.1, abs=1e-5)
+    # Measured: how often the collect policy departs from the greedy action (a random action equals
+    # the greedy one a third of the time, so departures happen at 2/3 of the random rate).
+    td = env.reset().expand(20_000).clone()
+    torch.manual_seed(0)
+    with torch.no_grad():
+        greedy = agent.policy(td.clone())["action"]
+        acted = agent.collect_policy(td.clone())["action"]
+    rate = (greedy != acted).float().mean().item()
+    assert rate == pytest.approx((0.01 + 0.99 * 0.1) * 2 / 3, abs=0.01)
+
+
+def test_keras_variance_scaling_statistics():
+    torch.manual_seed(0)
+    layer = torch.nn.Linear(400, 300)
+    keras_variance_scaling_(layer, scale=2.0)
+    std = math.sqrt(2.0 / 400)
+    w = layer.weight.detach()
+    assert w.std().item() == pytest.approx(std, rel=0.02)  # Keras rescales so the truncated std is exact
+    assert w.abs().max().item() <= 2 * std / 0.87962566103423978 + 1e-6  # truncated at 2 raw std
+    assert (layer.bias == 0).all()
+
+
+def test_tf_agents_q_network_init():
+    torch.manual_seed(0)
+    net = mlp(2, 3, [100, 50])
+    init_tf_agents_q_network(net)
+    hidden, out = net[2], net[4]
+    assert hidden.weight.std().item() == pytest.approx(math.sqrt(2.0 / 100), rel=0.05)
+    assert out.weight.abs().max().item() <= 0.03 and out.weight.abs().max().item() > 0.02
+    assert torch.allclose(out.bias, torch.full((3,), -0.2))
+    agent, _ = _agent()
+    q = agent.policy.module[0].module  # the QValueActor's network got the same init
+    assert torch.allclose(q[-1].bias, torch.full((3,), -0.2))
+
+
+def test_replay_buffer_evicts_oldest_first_at_capacity():
+    agent, _ = _agent(["algo.buffer_size=10", "algo.batch_size=4"])
+    rb = agent.replay_buffer
+    for start in range(0, 15, 5):
+        rb.extend(TensorDict({"observation": torch.arange(start, start + 5).float()[:, None].expand(5, 2)}, [5]))
+    assert len(rb) == 10
+    stored = sorted(rb[:]["observation"][:, 0].long().tolist())
+    assert stored == list(range(5, 15))  # 0..4 were written first and overwritten first
+    assert rb.sample()["observation"].shape == (4, 2)
+
+
+def test_dqn_refuses_continuous_actions():
+    from rlpipe.agent import ConfigError
+
+    cfg = compose_config(["env=mountaincar", "env.num_envs=1", "env.name=MountainCarContinuous-v0",
+                          "env.reward_shaping=null", "env.max_episode_steps=999"])
+    env = make_env(cfg.env, train=True, seed=0)
+    with pytest.raises(ConfigError, match="discrete action space"):
+        make_agent(cfg.algo, env, total_updates=10)

@@ -1,0 +1,61 @@
+"""Reward shaping and the training-only env transforms."""
+
+from __future__ import annotations
+
+import torch
+from conftest import compose_config
+from torchrl.modules import RandomPolicy
+
+from rlpipe.envs import make_env
+
+
+def _rollout(env, steps):
+    return env.rollout(steps, RandomPolicy(env.full_action_spec), break_when_any_done=False)
+
+
+def test_shaping_formula_on_train_env_only():
+    cfg = compose_config(["env=mountaincar", "env.num_envs=1"])
+    train, plain = make_env(cfg.env, train=True, seed=3), make_env(cfg.env, train=False, seed=3)
+    torch.manual_seed(0)
+    shaped = _rollout(train, 250)
+    torch.manual_seed(0)
+    unshaped = _rollout(plain, 250)
+    # Same seed, same actions: the same trajectory, only the reward differs.
+    torch.testing.assert_close(shaped["next", "observation"], unshaped["next", "observation"])
+    assert (unshaped["next", "reward"] == -1).all()
+    pos, vel = shaped["next", "observation"][:, :1], shaped["next", "observation"][:, 1:]
+    expected = -1 + 0.1 * (pos + 1.2) + 0.1 * vel.abs()
+    torch.testing.assert_close(shaped["next", "reward"], expected)
+    assert (shaped["next", "reward"] > -1).all()
+
+
+def test_shaping_coefficients_from_config_and_switch_off():
+    cfg = compose_config(["env.num_envs=1", "env.reward_shaping.position_coef=0.5", "env.reward_shaping.velocity_coef=0"])
+    td = _rollout(make_env(cfg.env, train=True, seed=0), 20)
+    torch.testing.assert_close(td["next", "reward"], -1 + 0.5 * (td["next", "observation"][:, :1] + 1.2))
+    cfg = compose_config(["env.num_envs=1", "env.reward_shaping=null"])
+    assert (_rollout(make_env(cfg.env, train=True, seed=0), 20)["next", "reward"] == -1).all()
+
+
+def test_truncation_counts_as_terminal_only_where_configured():
+    for flag in (True, False):
+        cfg = compose_config(["env.num_envs=1", f"env.truncation_is_terminal={flag}"])
+        td = _rollout(make_env(cfg.env, train=True, seed=0), 200)  # a random car never reaches the flag
+        assert td["next", "truncated"][-1].item() and not td["next", "truncated"][:-1].any()
+        assert td["next", "terminated"][-1].item() is flag
+        eval_td = _rollout(make_env(cfg.env, train=False, seed=0), 200)
+        assert not eval_td["next", "terminated"].any()  # the eval env keeps gym's signals
+
+
+def test_vector_env_matches_single_env_dynamics():
+    cfg = compose_config(["env.reward_shaping=null"])
+    vec = make_env(cfg.env, train=True, seed=0, num_envs=2)
+    single = make_env(cfg.env, train=True, seed=0, num_envs=1)  # gymnasium seeds copy i with seed + i
+    actions = torch.randint(0, 3, (30,))
+    td_v, td_s = vec.reset(), single.reset()
+    torch.testing.assert_close(td_v["observation"][0], td_s["observation"])
+    for a in actions:
+        td_v["action"] = torch.stack([a, a])
+        td_s["action"] = a
+        td_v, td_s = vec.step(td_v)["next"], single.step(td_s)["next"]
+        torch.testing.assert_close(td_v["observation"][0], td_s["observation"])

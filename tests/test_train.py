@@ -1,0 +1,103 @@
+"""End-to-end runs: every output of a run, determinism, checkpoints, and a short learning test."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+import torch
+from conftest import SMALL, compose_config, run_train
+
+from rlpipe.run_outputs import METRIC_COLUMNS, load_checkpoint, read_metrics
+from rlpipe.trainer import train
+
+
+def test_end_to_end_run_leaves_every_output(tmp_path):
+    run = tmp_path / "run"
+    proc = run_train([*SMALL, "logger=tensorboard", f"hydra.run.dir={run}"], cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert "final greedy return over 3 episodes" in proc.stdout
+
+    assert (run / ".hydra" / "config.yaml").exists()
+    resolved = (run / "config.yaml").read_text()
+    assert "${" not in resolved and "MountainCar-v0" in resolved
+
+    rows = read_metrics(run / "metrics.csv")
+    assert list(rows[0]) == METRIC_COLUMNS
+    assert [r["iteration"] for r in rows] == [0, 50, 100, 150, 200, 250, 300]
+    evals = [r for r in rows if r["eval_return_mean"] is not None]
+    assert [r["iteration"] for r in evals] == [0, 100, 200, 300]
+    assert all(-200 <= r["eval_return_mean"] <= 0 for r in evals)
+    assert all(r["loss"] is not None and r["loss"] >= 0 for r in rows[1:])
+    assert rows[-1]["frames"] == 200 + 300 * 4
+    assert all(0 < r["epsilon"] <= 1 for r in rows)
+    assert all(r["iterations_per_s"] > 0 for r in rows[1:])
+
+    assert list((run / "tensorboard").rglob("events.out.tfevents.*"))
+    png = (run / "training_curve.png").read_bytes()
+    assert png.startswith(b"\x89PNG") and len(png) > 5000
+
+    summary = json.loads((run / "summary.json").read_text())
+    assert summary["final_eval_episodes"] == 3 and -200 <= summary["final_return_mean"] <= 0
+    assert summary["random_policy_return"] == -200  # MountainCar's random car never gets up
+    assert summary["iterations"] == 300 and summary["wall_time_s"] > 0 and summary["iterations_per_s"] > 0
+    assert set(summary["versions"]) >= {"torch", "torchrl", "tensordict", "gymnasium"}
+
+    ckpts = sorted((run / "checkpoints").glob("iter_*.pt"))
+    assert [p.name for p in ckpts] == ["iter_00000200.pt", "iter_00000300.pt"]
+    state = load_checkpoint(ckpts[-1])  # weights_only=True
+    assert state["iteration"] == 300 and state["algo"] == "dqn" and state["env"] == "MountainCar-v0"
+    loss_state = state["agent"]["loss"]
+    assert any("target_value_network_params" in k for k in loss_state)
+    assert state["agent"]["optimizer"]["state"]  # Adam moments are saved
+    assert not list(run.rglob("*.tmp"))
+
+
+def _small_cfg(extra=()):
+    return compose_config([*SMALL, "env=cartpole", "trainer.iterations=120", "trainer.eval_every=60", *extra])
+
+
+def test_same_seed_same_numbers(tmp_path):
+    a = train(_small_cfg(), tmp_path / "a")
+    b = train(_small_cfg(), tmp_path / "b")
+    rows_a, rows_b = read_metrics(tmp_path / "a" / "metrics.csv"), read_metrics(tmp_path / "b" / "metrics.csv")
+    strip = lambda rows: [{k: v for k, v in r.items() if k not in ("wall_time_s", "iterations_per_s")} for r in rows]  # noqa: E731
+    assert strip(rows_a) == strip(rows_b)
+    assert a["final_return_mean"] == b["final_return_mean"]
+    wa = load_checkpoint(tmp_path / "a" / "checkpoints" / "iter_00000120.pt")["agent"]["loss"]
+    wb = load_checkpoint(tmp_path / "b" / "checkpoints" / "iter_00000120.pt")["agent"]["loss"]
+    assert all(torch.equal(wa[k], wb[k]) for k in wa)
+    c = train(_small_cfg(["seed=1"]), tmp_path / "c")
+    assert strip(read_metrics(tmp_path / "c" / "metrics.csv")) != strip(rows_a)
+    assert c["seed"] == 1
+
+
+def test_checkpoint_restores_the_policy(tmp_path):
+    from rlpipe.algos.dqn import make_agent
+    from rlpipe.envs import make_env
+
+    cfg = _small_cfg()
+    train(cfg, tmp_path / "run")
+    state = load_checkpoint(tmp_path / "run" / "checkpoints" / "iter_00000120.pt")
+    env = make_env(cfg.env, train=False, seed=0)
+    fresh = make_agent(cfg.algo, env, total_updates=1)
+    td = env.reset()
+    before = fresh.policy(td.clone())["action_value"]
+    fresh.load_state_dict(state["agent"])
+    after = fresh.policy(td.clone())["action_value"]
+    assert not torch.equal(before, after)
+    assert int(fresh.schedules[0].steps) == 120  # the exploration schedule resumes where it was
+
+
+@pytest.mark.slow
+def test_dqn_learns_cartpole(tmp_path):
+    cfg = compose_config([
+        "env=cartpole", "trainer.iterations=6000", "trainer.eval_every=1000", "trainer.final_eval_episodes=20",
+        "trainer.compile=false", "trainer.progress_bar=false", "trainer.checkpoint_every=100000",
+        "algo.init_random_frames=1000", "algo.batch_size=64", "algo.lr=1e-3", "algo.target_update.period=250",
+        "algo.exploration.annealing_steps=2000", "algo.exploration.eps_end=0.05", "algo.q_network.num_cells=[64,64]",
+        "algo.q_network.init=torch_default",
+    ])
+    summary = train(cfg, tmp_path / "run")
+    assert summary["random_policy_return"] < 40
+    assert summary["final_return_mean"] > 150, summary
