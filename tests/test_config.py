@@ -3,9 +3,9 @@
 from __future__ import annotations
 
 import pytest
-from conftest import SMALL, compose_config, run_train
 from omegaconf import OmegaConf
 
+from conftest import SMALL, compose_config, run_train
 from rlpipe.agent import ConfigError
 from rlpipe.config import check_config
 
@@ -23,7 +23,8 @@ def test_every_option_composes_and_passes_the_checks(overrides):
 def test_tutorial_experiment_is_the_tutorial_as_it_ran():
     cfg = compose_config(["experiment=mountaincar_dqn_tutorial"])
     assert (cfg.algo.gamma, cfg.algo.exploration.base_epsilon, cfg.env.truncation_is_terminal) == (1.0, 0.1, True)
-    assert (cfg.algo.lr, cfg.algo.batch_size, cfg.algo.buffer_size, cfg.algo.init_random_frames) == (5e-4, 256, 100_000, 10_000)
+    a = cfg.algo
+    assert (a.lr, a.batch_size, a.buffer_size, a.init_random_frames) == (5e-4, 256, 100_000, 10_000)
     assert (cfg.algo.frames_per_batch, cfg.env.num_envs, cfg.algo.updates_per_batch) == (4, 1, 1)
     assert cfg.algo.target_update.period == 1000 and cfg.algo.exploration.annealing_steps == 25_000
     assert cfg.algo.double_dqn is False and cfg.algo.max_grad_norm is None and cfg.algo.lr_end_factor == 1.0

@@ -6,9 +6,9 @@ import math
 
 import pytest
 import torch
-from conftest import compose_config
 from tensordict import TensorDict
 
+from conftest import compose_config
 from rlpipe.algos.dqn import make_agent
 from rlpipe.envs import make_env
 from rlpipe.networks import init_tf_agents_q_network, keras_variance_scaling_, mlp

@@ -3,9 +3,9 @@
 from __future__ import annotations
 
 import torch
-from conftest import compose_config
 from torchrl.modules import RandomPolicy
 
+from conftest import compose_config
 from rlpipe.envs import make_env
 
 
@@ -30,7 +30,8 @@ def test_shaping_formula_on_train_env_only():
 
 
 def test_shaping_coefficients_from_config_and_switch_off():
-    cfg = compose_config(["env.num_envs=1", "env.reward_shaping.position_coef=0.5", "env.reward_shaping.velocity_coef=0"])
+    cfg = compose_config(["env.num_envs=1", "env.reward_shaping.position_coef=0.5",
+                          "env.reward_shaping.velocity_coef=0"])
     td = _rollout(make_env(cfg.env, train=True, seed=0), 20)
     torch.testing.assert_close(td["next", "reward"], -1 + 0.5 * (td["next", "observation"][:, :1] + 1.2))
     cfg = compose_config(["env.num_envs=1", "env.reward_shaping=null"])

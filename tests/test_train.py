@@ -6,8 +6,8 @@ import json
 
 import pytest
 import torch
-from conftest import SMALL, compose_config, run_train
 
+from conftest import SMALL, compose_config, run_train
 from rlpipe.run_outputs import METRIC_COLUMNS, load_checkpoint, read_metrics
 from rlpipe.trainer import train
 

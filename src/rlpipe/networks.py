@@ -19,7 +19,7 @@ def keras_variance_scaling_(linear: nn.Linear, scale: float = 2.0) -> None:
     nn.init.zeros_(linear.bias)
 
 
-def mlp(in_features: int, out_features: int, num_cells: list[int], activation: type[nn.Module] = nn.ReLU) -> nn.Sequential:
+def mlp(in_features: int, out_features: int, num_cells: list[int], activation=nn.ReLU) -> nn.Sequential:
     layers: list[nn.Module] = []
     for width in num_cells:
         layers += [nn.Linear(in_features, width), activation()]

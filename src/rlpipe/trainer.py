@@ -56,7 +56,8 @@ def train(cfg: DictConfig, run_dir: Path) -> dict:
 
     train_env = make_env(cfg.env, train=True, seed=cfg.seed)
     eval_env = make_env(cfg.env, train=False, seed=cfg.seed + 1, num_envs=t.eval_episodes)
-    agent: Agent = get_method(cfg.algo.builder)(cfg.algo, train_env, total_updates=t.iterations * cfg.algo.updates_per_batch)
+    make_agent = get_method(cfg.algo.builder)
+    agent: Agent = make_agent(cfg.algo, train_env, total_updates=t.iterations * cfg.algo.updates_per_batch)
     collector = instantiate(
         cfg.collector, create_env_fn=train_env, policy=agent.collect_policy, frames_per_batch=agent.frames_per_batch,
         total_frames=agent.init_random_frames + t.iterations * agent.frames_per_batch,

@@ -24,18 +24,19 @@ _STORED_KEYS = ["observation", "action", ("next", "observation"), ("next", "rewa
 def make_agent(cfg: DictConfig, env: EnvBase, total_updates: int) -> Agent:
     action_spec = env.full_action_spec_unbatched["action"]
     if not is_discrete(action_spec):
-        raise ConfigError(f"algo=dqn needs a discrete action space; this env's actions are {action_spec.__class__.__name__} "
-                          f"{tuple(action_spec.shape)}, continuous (use algo=a2c)")
+        raise ConfigError(f"algo=dqn needs a discrete action space; this env's actions are "
+                          f"{action_spec.__class__.__name__} {tuple(action_spec.shape)}, continuous")
 
     net = mlp(observation_size(env), int(action_spec.n), list(cfg.q_network.num_cells))
     if cfg.q_network.init == "tf_agents":
         init_tf_agents_q_network(net, cfg.q_network.output_weight_range, cfg.q_network.output_bias)
     q_actor = QValueActor(net, in_keys=["observation"], spec=action_spec)
 
-    exploration = LinearEGreedyModule(action_spec, eps_init=float(cfg.exploration.eps_init), eps_end=float(cfg.exploration.eps_end),
-                                annealing_num_steps=cfg.exploration.annealing_steps)
+    x = cfg.exploration
+    exploration = LinearEGreedyModule(action_spec, eps_init=float(x.eps_init), eps_end=float(x.eps_end),
+                                      annealing_num_steps=x.annealing_steps)
     explorers = [exploration]
-    floor = float(cfg.exploration.base_epsilon)
+    floor = float(x.base_epsilon)
     if floor > 0:
         # The tutorial wraps its decaying epsilon around TF-Agents' own 0.1-greedy collect policy:
         # random with prob eps(t), else random with prob `floor`. Two EGreedy layers are exactly that.
@@ -53,7 +54,7 @@ def make_agent(cfg: DictConfig, env: EnvBase, total_updates: int) -> Agent:
     optimizer = torch.optim.Adam(loss.parameters(), lr=cfg.lr)
     schedules = [exploration]
     if cfg.lr_end_factor != 1.0:  # linear decay of the learning rate over the run
-        schedules.append(torch.optim.lr_scheduler.LinearLR(optimizer, 1.0, cfg.lr_end_factor, total_iters=total_updates))
+        schedules.append(torch.optim.lr_scheduler.LinearLR(optimizer, 1.0, cfg.lr_end_factor, total_updates))
 
     replay_buffer = TensorDictReplayBuffer(storage=LazyTensorStorage(cfg.buffer_size), batch_size=cfg.batch_size)
 
