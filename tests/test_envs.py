@@ -14,7 +14,7 @@ def _rollout(env, steps):
 
 
 def test_shaping_formula_on_train_env_only():
-    cfg = compose_config(["env=mountaincar", "env.num_envs=1"])
+    cfg = compose_config(["env=mountaincar", "env.num_envs=1", "env.normalize_observations=false"])
     train, plain = make_env(cfg.env, train=True, seed=3), make_env(cfg.env, train=False, seed=3)
     torch.manual_seed(0)
     shaped = _rollout(train, 250)
@@ -30,7 +30,7 @@ def test_shaping_formula_on_train_env_only():
 
 
 def test_shaping_coefficients_from_config_and_switch_off():
-    cfg = compose_config(["env.num_envs=1", "env.reward_shaping.position_coef=0.5",
+    cfg = compose_config(["env.num_envs=1", "env.normalize_observations=false", "env.reward_shaping.position_coef=0.5",
                           "env.reward_shaping.velocity_coef=0"])
     td = _rollout(make_env(cfg.env, train=True, seed=0), 20)
     torch.testing.assert_close(td["next", "reward"], -1 + 0.5 * (td["next", "observation"][:, :1] + 1.2))
@@ -60,3 +60,26 @@ def test_vector_env_matches_single_env_dynamics():
         td_s["action"] = a
         td_v, td_s = vec.step(td_v)["next"], single.step(td_s)["next"]
         torch.testing.assert_close(td_v["observation"][0], td_s["observation"])
+
+
+def test_observation_normalisation_maps_bounds_to_unit_box_after_shaping():
+    cfg = compose_config(["env.num_envs=1", "env.normalize_observations=true"])
+    raw_cfg = compose_config(["env.num_envs=1", "env.normalize_observations=false"])
+    torch.manual_seed(0)
+    norm = _rollout(make_env(cfg.env, train=True, seed=5), 100)
+    torch.manual_seed(0)
+    raw = _rollout(make_env(raw_cfg.env, train=True, seed=5), 100)
+    low, high = torch.tensor([-1.2, -0.07]), torch.tensor([0.6, 0.07])
+    expected = (raw["next", "observation"] - (high + low) / 2) / ((high - low) / 2)
+    torch.testing.assert_close(norm["next", "observation"], expected)
+    torch.testing.assert_close(norm["next", "reward"], raw["next", "reward"])  # shaping saw the raw state
+
+
+def test_normalisation_refuses_unbounded_observations():
+    import pytest
+
+    from rlpipe.agent import ConfigError
+
+    cfg = compose_config(["env=cartpole", "env.num_envs=1", "env.normalize_observations=true"])
+    with pytest.raises(ConfigError, match="bounded observation space"):
+        make_env(cfg.env, train=True, seed=0)

@@ -3,5 +3,6 @@ name: CartPole-v1
 max_episode_steps: 500
 num_envs: 4
 truncation_is_terminal: false
+normalize_observations: false # CartPole's velocities are unbounded
 reward_shaping: null
 plot_ylim: [0, 550]

@@ -7,6 +7,7 @@ defaults:
 
 env:
   num_envs: 1                  # one shaped env stepped 4 times per iteration
+  normalize_observations: false # the tutorial feeds raw (position, velocity)
   truncation_is_terminal: true # suite_gym.wrap_env turns gym's 200-step TimeLimit `done` into a termination
   # Replay pairs that cross an episode boundary are masked in TF-Agents; TorchRL stores (s, a, r, s')
   # transitions, so no such pair exists to train on.

@@ -8,7 +8,9 @@ import torch
 from hydra.utils import instantiate
 from omegaconf import DictConfig
 from tensordict import TensorDictBase
-from torchrl.envs import Compose, EnvBase, GymEnv, GymWrapper, Transform, TransformedEnv
+from torchrl.envs import Compose, EnvBase, GymEnv, GymWrapper, ObservationNorm, Transform, TransformedEnv
+
+from rlpipe.agent import ConfigError
 
 
 class MountainCarShaping(Transform):
@@ -61,20 +63,39 @@ def _gym_env(cfg: DictConfig, num_envs: int, render_mode: str | None) -> EnvBase
     return GymWrapper(vector, categorical_action_encoding=True)
 
 
+def bounds_normalization(env: EnvBase) -> ObservationNorm:
+    """Maps a bounded observation box affinely onto [-1, 1].
+
+    MountainCar's velocity spans +-0.07 against position's 1.8: unscaled, the Q-network barely sees
+    the velocity that the optimal policy mostly depends on.
+    """
+    spec = env.observation_spec["observation"]
+    low, high = spec.space.low, spec.space.high
+    if not (torch.isfinite(low).all() and torch.isfinite(high).all()):
+        raise ConfigError("env.normalize_observations=true needs a bounded observation space; "
+                          f"this env's bounds are {low.tolist()} to {high.tolist()}")
+    return ObservationNorm(loc=(high + low) / 2, scale=(high - low) / 2, in_keys=["observation"],
+                           standard_normal=True)
+
+
 def make_env(
     cfg: DictConfig, *, train: bool, seed: int, num_envs: int | None = None, render_mode: str | None = None
 ) -> EnvBase:
     """The training env (shaped, `cfg.num_envs` copies) or an evaluation env (true reward).
 
     `num_envs` overrides the copy count; evaluation uses one copy per episode it runs at once.
+    Shaping reads the raw observation, so it comes before any normalisation.
     """
     num_envs = cfg.num_envs if num_envs is None else num_envs
+    base = _gym_env(cfg, num_envs, render_mode)
     transforms = []
     if train and cfg.get("reward_shaping") is not None:
         transforms.append(instantiate(cfg.reward_shaping))
     if train and cfg.get("truncation_is_terminal", False):
         transforms.append(TruncationAsTermination())
-    env = TransformedEnv(_gym_env(cfg, num_envs, render_mode), Compose(*transforms))
+    if cfg.get("normalize_observations", False):
+        transforms.append(bounds_normalization(base))
+    env = TransformedEnv(base, Compose(*transforms))
     env.set_seed(seed)
     return env
 
