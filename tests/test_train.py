@@ -42,6 +42,13 @@ def test_end_to_end_run_leaves_every_output(tmp_path):
     assert summary["random_policy_return"] == -200  # MountainCar's random car never gets up
     assert summary["iterations"] == 300 and summary["wall_time_s"] > 0 and summary["iterations_per_s"] > 0
     assert set(summary["versions"]) >= {"torch", "torchrl", "tensordict", "gymnasium"}
+    # Both the last and the best evaluated weights are evaluated on the same final episodes.
+    assert summary["final_policy"] == "best_eval"
+    assert summary["final_return_mean"] == summary["best_eval_policy_return"]["mean"]
+    assert summary["best_eval_iteration"] in (0, 100, 200, 300)
+    assert -200 <= summary["last_policy_return"]["mean"] <= 0
+    best = load_checkpoint(run / "best_policy.pt")
+    assert best["iteration"] == summary["best_eval_iteration"] and "module.0.module.0.weight" in best["policy"]
 
     ckpts = sorted((run / "checkpoints").glob("iter_*.pt"))
     assert [p.name for p in ckpts] == ["iter_00000200.pt", "iter_00000300.pt"]

@@ -12,6 +12,9 @@ env:
   # Replay pairs that cross an episode boundary are masked in TF-Agents; TorchRL stores (s, a, r, s')
   # transitions, so no such pair exists to train on.
 
+trainer:
+  final_policy: last  # the tutorial reports the return of its last weights
+
 algo:
   gamma: 1.0          # DqnAgent is built without `gamma`: TF-Agents' default is 1.0
   double_dqn: false

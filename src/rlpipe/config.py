@@ -5,7 +5,7 @@ Each failure is one `ConfigError` line naming the key, its value and what is all
 
 from __future__ import annotations
 
-from omegaconf import DictConfig
+from omegaconf import DictConfig, OmegaConf
 
 from rlpipe.agent import ConfigError
 
@@ -19,14 +19,22 @@ def check_config(cfg: DictConfig) -> None:
     t, algo, env = cfg.trainer, cfg.algo, cfg.env
     for key in ("iterations", "eval_every", "eval_episodes", "final_eval_episodes", "log_every", "checkpoint_every"):
         _need(int(t[key]) >= 1, f"trainer.{key}", t[key], "an integer >= 1")
+    _need(t.final_policy in ("best_eval", "last"), "trainer.final_policy", t.final_policy, "best_eval or last")
     _need(int(env.num_envs) >= 1, "env.num_envs", env.num_envs, "an integer >= 1")
     _need(int(env.max_episode_steps) >= 1, "env.max_episode_steps", env.max_episode_steps, "an integer >= 1")
 
-    _need(algo.lr > 0, "algo.lr", algo.lr, "> 0")
+    for key in ("lr", "actor.lr", "critic.lr"):
+        if OmegaConf.select(algo, key) is not None:
+            _need(OmegaConf.select(algo, key) > 0, f"algo.{key}", OmegaConf.select(algo, key), "> 0")
     _need(0 < algo.gamma <= 1, "algo.gamma", algo.gamma, "in (0, 1]")
-    _need(algo.frames_per_batch >= 1, "algo.frames_per_batch", algo.frames_per_batch, "an integer >= 1")
-    _need(algo.frames_per_batch % env.num_envs == 0, "algo.frames_per_batch", algo.frames_per_batch,
-          f"a multiple of env.num_envs={env.num_envs}")
+    if "frames_per_batch" in algo:
+        _need(algo.frames_per_batch >= 1, "algo.frames_per_batch", algo.frames_per_batch, "an integer >= 1")
+        _need(algo.frames_per_batch % env.num_envs == 0, "algo.frames_per_batch", algo.frames_per_batch,
+              f"a multiple of env.num_envs={env.num_envs}")
+    if "num_steps" in algo:
+        _need(algo.num_steps >= 1, "algo.num_steps", algo.num_steps, "an integer >= 1")
+    if "gae_lambda" in algo:
+        _need(0 <= algo.gae_lambda <= 1, "algo.gae_lambda", algo.gae_lambda, "in [0, 1]")
     _need(algo.updates_per_batch >= 1, "algo.updates_per_batch", algo.updates_per_batch, "an integer >= 1")
     if algo.get("max_grad_norm") is not None:
         _need(algo.max_grad_norm > 0, "algo.max_grad_norm", algo.max_grad_norm, "> 0 or null")

@@ -19,13 +19,19 @@ def keras_variance_scaling_(linear: nn.Linear, scale: float = 2.0) -> None:
     nn.init.zeros_(linear.bias)
 
 
-def mlp(in_features: int, out_features: int, num_cells: list[int], activation=nn.ReLU) -> nn.Sequential:
+def trunk(in_features: int, num_cells: list[int], activation=nn.ReLU) -> nn.Sequential:
+    """Hidden layers only: Linear + activation for each width."""
     layers: list[nn.Module] = []
     for width in num_cells:
         layers += [nn.Linear(in_features, width), activation()]
         in_features = width
-    layers.append(nn.Linear(in_features, out_features))
     return nn.Sequential(*layers)
+
+
+def mlp(in_features: int, out_features: int, num_cells: list[int], activation=nn.ReLU) -> nn.Sequential:
+    """Hidden layers and a linear output layer."""
+    body = trunk(in_features, num_cells, activation)
+    return nn.Sequential(*body, nn.Linear(num_cells[-1] if num_cells else in_features, out_features))
 
 
 def init_tf_agents_q_network(net: nn.Sequential, output_weight_range: float = 0.03, output_bias: float = -0.2) -> None:

@@ -68,9 +68,15 @@ def train(cfg: DictConfig, run_dir: Path) -> dict:
     metrics = MetricsLog(run_dir / "metrics.csv", logger)
     ckpt_dir = run_dir / "checkpoints"
 
-    def evaluate() -> tuple[float, float]:
+    best = {"eval_return_mean": -float("inf"), "iteration": None, "policy": None}
+
+    def evaluate(iteration: int) -> tuple[float, float]:
         returns = episode_returns(eval_env, agent.policy, cfg.env.max_episode_steps)
-        return returns.mean().item(), returns.std().item()
+        mean = returns.mean().item()
+        if mean > best["eval_return_mean"]:  # keep the best evaluated policy (small: a state dict copy)
+            best.update(eval_return_mean=mean, iteration=iteration,
+                        policy={k: v.detach().clone() for k, v in agent.policy.state_dict().items()})
+        return mean, returns.std().item()
 
     def checkpoint(iteration: int, frames: int) -> None:
         state = {"agent": agent.state_dict(), "iteration": iteration, "frames": frames,
@@ -80,7 +86,7 @@ def train(cfg: DictConfig, run_dir: Path) -> dict:
             old.unlink()
 
     random_return = episode_returns(eval_env, random_policy(eval_env), cfg.env.max_episode_steps).mean().item()
-    eval_mean, eval_std = evaluate()
+    eval_mean, eval_std = evaluate(0)
     start = last_time = time.perf_counter()
     metrics.log({"iteration": 0, "frames": 0, "eval_return_mean": eval_mean, "eval_return_std": eval_std,
                  "wall_time_s": 0.0, **agent.metrics()})
@@ -104,7 +110,7 @@ def train(cfg: DictConfig, run_dir: Path) -> dict:
 
         evaluated = iteration % t.eval_every == 0
         if evaluated:
-            eval_mean, eval_std = evaluate()
+            eval_mean, eval_std = evaluate(iteration)
         if evaluated or iteration % t.log_every == 0:
             now = time.perf_counter()
             rate = (iteration - last_iteration) / (now - last_time)
@@ -123,13 +129,24 @@ def train(cfg: DictConfig, run_dir: Path) -> dict:
     checkpoint(iteration, frames)
     metrics.close()
 
-    final_env = make_env(cfg.env, train=False, seed=cfg.seed + 2, num_envs=t.final_eval_episodes)
-    final = episode_returns(final_env, agent.policy, cfg.env.max_episode_steps)
+    # Final evaluation of the last weights and of the best evaluated ones, on the same fresh episodes.
+    def final_returns() -> dict[str, float]:
+        env = make_env(cfg.env, train=False, seed=cfg.seed + 2, num_envs=t.final_eval_episodes)
+        r = episode_returns(env, agent.policy, cfg.env.max_episode_steps)
+        return {"mean": r.mean().item(), "std": r.std().item(), "min": r.min().item(), "max": r.max().item()}
+
+    last = final_returns()
+    save_checkpoint(run_dir / "best_policy.pt", {"policy": best["policy"], "iteration": best["iteration"],
+                                                  "algo": cfg.algo.name, "env": cfg.env.name})
+    agent.policy.load_state_dict(best["policy"])
+    best_eval = final_returns()
+    final = best_eval if t.final_policy == "best_eval" else last
     summary = {
         "algo": cfg.algo.name, "env": cfg.env.name, "seed": cfg.seed, "iterations": iteration, "frames": frames,
-        "final_eval_episodes": t.final_eval_episodes,
-        "final_return_mean": final.mean().item(), "final_return_std": final.std().item(),
-        "final_return_min": final.min().item(), "final_return_max": final.max().item(),
+        "final_eval_episodes": t.final_eval_episodes, "final_policy": t.final_policy,
+        **{f"final_return_{k}": v for k, v in final.items()},
+        "last_policy_return": last, "best_eval_policy_return": best_eval,
+        "best_eval_iteration": best["iteration"], "best_eval_return_mean": best["eval_return_mean"],
         "random_policy_return": random_return, "last_eval_return_mean": eval_mean,
         "wall_time_s": train_time, "iterations_per_s": iteration / train_time, "versions": versions(),
     }

@@ -1,0 +1,11 @@
+# Gymnasium LunarLander-v3 with continuous=True (two engine throttles in [-1, 1]; the env clips).
+# Built without a render mode: rgb_array rendering slows stepping ~4x even when no frame is taken.
+name: LunarLander-v3
+kwargs:
+  continuous: true
+max_episode_steps: 1000
+num_envs: 4
+truncation_is_terminal: false
+normalize_observations: false
+reward_shaping: null
+plot_ylim: [-400, 320]
