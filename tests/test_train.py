@@ -7,7 +7,7 @@ import json
 import pytest
 import torch
 
-from conftest import SMALL, compose_config, run_train
+from conftest import CONF, SMALL, compose_config, run_train
 from rlpipe.run_outputs import METRIC_COLUMNS, load_checkpoint, read_metrics
 from rlpipe.trainer import train
 
@@ -108,3 +108,19 @@ def test_dqn_learns_cartpole(tmp_path):
     summary = train(cfg, tmp_path / "run")
     assert summary["random_policy_return"] < 40
     assert summary["final_return_mean"] > 150, summary
+
+
+def test_multirun_sweep_writes_one_complete_run_dir_per_job(tmp_path):
+    small = [a for a in SMALL if not a.startswith("trainer.iterations")]
+    proc = run_train(["-m", *small, "trainer.iterations=100", "trainer.checkpoint_every=100", "seed=0,1",
+                      f"hydra.sweep.dir={tmp_path}/sweep"], cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    summaries = sorted((tmp_path / "sweep").glob("*/summary.json"))
+    assert [p.parent.name for p in summaries] == ["0", "1"]
+    assert [json.loads(p.read_text())["seed"] for p in summaries] == [0, 1]
+    assert all((p.parent / "metrics.csv").exists() and (p.parent / "training_curve.png").exists() for p in summaries)
+
+
+def test_default_sweep_dir_is_under_outputs():
+    cfg_text = (CONF / "config.yaml").read_text()
+    assert "dir: outputs/multirun/" in cfg_text and "dir: outputs/${now:" in cfg_text

@@ -7,6 +7,7 @@ from __future__ import annotations
 import random
 import time
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import torch
@@ -49,7 +50,7 @@ def seed_everything(seed: int) -> None:
 def train(cfg: DictConfig, run_dir: Path) -> dict:
     check_config(cfg)
     run_dir.mkdir(parents=True, exist_ok=True)
-    t = cfg.trainer
+    t = SimpleNamespace(**OmegaConf.to_container(cfg.trainer))  # plain attributes: read every iteration
     torch.set_num_threads(t.torch_threads)
     seed_everything(cfg.seed)
     (run_dir / "config.yaml").write_text(OmegaConf.to_yaml(cfg, resolve=True))
