@@ -5,6 +5,7 @@ defaults:
   - env: mountaincar
   - collector: sync
   - logger: csv
+  - optional tuned: ${algo}_${env}  # settings for one algo/env pair, where measured better (conf/tuned/)
   - _self_
   - experiment: null   # named, exact recipes: experiment=mountaincar_dqn_tutorial
 

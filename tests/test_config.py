@@ -12,12 +12,20 @@ from rlpipe.config import check_config
 
 @pytest.mark.parametrize("overrides", [
     [], ["algo=dqn", "env=mountaincar"], ["env=cartpole"], ["logger=tensorboard"],
-    ["experiment=mountaincar_dqn_tutorial"],
+    ["experiment=mountaincar_dqn_tutorial"], ["algo=a2c", "env=cartpole"], ["algo=a2c", "env=lunarlander_continuous"],
+    ["algo=a2c", "env=mountaincar"],
 ])
 def test_every_option_composes_and_passes_the_checks(overrides):
     cfg = compose_config(overrides)
     check_config(cfg)
     assert OmegaConf.missing_keys(cfg) == set()
+
+
+def test_tuned_settings_apply_to_their_pair_only():
+    tuned = compose_config(["algo=dqn", "env=mountaincar"])
+    assert (tuned.algo.gamma, tuned.env.truncation_is_terminal) == (1.0, True)
+    other = compose_config(["algo=dqn", "env=cartpole"])
+    assert (other.algo.gamma, other.env.truncation_is_terminal) == (0.99, False)
 
 
 def test_tutorial_experiment_is_the_tutorial_as_it_ran():

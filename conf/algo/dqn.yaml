@@ -9,7 +9,7 @@ buffer_size: 100000       # FIFO: the oldest transition is overwritten first
 init_random_frames: 10000 # uniform random policy before training starts
 lr: 5.0e-4
 lr_end_factor: 0.1        # learning rate decays linearly to lr * lr_end_factor over the run (1.0: constant)
-gamma: 0.99
+gamma: 0.99               # MountainCar: 1.0, see conf/tuned/dqn_mountaincar.yaml
 loss_function: l2         # squared TD error (TF-Agents element_wise_squared_loss); smooth_l1 for Huber
 double_dqn: true
 max_grad_norm: null
