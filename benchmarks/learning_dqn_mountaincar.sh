@@ -13,5 +13,6 @@ for seed in 0 1 2; do
   runs+=("defaults $seed algo=dqn env=mountaincar")
 done
 printf '%s\n' "${runs[@]}" | xargs -P "$jobs" -L 1 sh -c \
-  'python src/train.py $2 seed=$1 trainer.progress_bar=false hydra.run.dir='"$out"'/$0/seed_$1 > '"$out"'.$0.$1.log 2>&1'
+  'name=$0 seed=$1; shift; python src/train.py "$@" seed=$seed trainer.progress_bar=false \
+     hydra.run.dir='"$out"'/$name/seed_$seed > '"$out"'.$name.$seed.log 2>&1'
 python benchmarks/summarize.py "$out"/tutorial "$out"/defaults
