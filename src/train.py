@@ -9,7 +9,7 @@ import hydra
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig
 
-from rlpipe.agent import ConfigError
+from rlpipe.agent import ConfigError, TrainingDiverged
 from rlpipe.trainer import train
 
 
@@ -20,6 +20,9 @@ def main(cfg: DictConfig) -> float:
     except ConfigError as err:
         print(f"config error: {err}", file=sys.stderr)
         sys.exit(2)
+    except TrainingDiverged as err:
+        print(f"training diverged: {err}", file=sys.stderr)
+        sys.exit(3)
     print(f"final greedy return over {summary['final_eval_episodes']} episodes: "
           f"{summary['final_return_mean']:.1f} +- {summary['final_return_std']:.1f} "
           f"({summary['iterations_per_s']:.0f} it/s); run dir: {HydraConfig.get().runtime.output_dir}")

@@ -124,3 +124,29 @@ def test_multirun_sweep_writes_one_complete_run_dir_per_job(tmp_path):
 def test_default_sweep_dir_is_under_outputs():
     cfg_text = (CONF / "config.yaml").read_text()
     assert "dir: outputs/multirun/" in cfg_text and "dir: outputs/${now:" in cfg_text
+
+
+def test_a_nan_loss_stops_the_run_and_keeps_the_last_good_checkpoint(tmp_path, monkeypatch):
+    import rlpipe.trainer as trainer
+    from rlpipe.agent import TrainingDiverged
+
+    real = trainer.make_update
+    calls = {"n": 0}
+
+    def poisoned(agent, compile):
+        update = real(agent, compile)
+
+        def step(batch):
+            calls["n"] += 1
+            loss = update(batch)
+            return loss * float("nan") if calls["n"] == 150 else loss
+
+        return step
+
+    monkeypatch.setattr(trainer, "make_update", poisoned)
+    cfg = compose_config([*SMALL, "trainer.checkpoint_every=100"])
+    expected = r"iteration 150: the loss is nan; the last good checkpoint is .*iter_00000100\.pt"
+    with pytest.raises(TrainingDiverged, match=expected):
+        train(cfg, tmp_path / "run")
+    assert [p.name for p in (tmp_path / "run" / "checkpoints").glob("*.pt")] == ["iter_00000100.pt"]
+    assert load_checkpoint(tmp_path / "run" / "checkpoints" / "iter_00000100.pt")["iteration"] == 100

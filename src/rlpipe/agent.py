@@ -21,6 +21,10 @@ class ConfigError(ValueError):
     """A config value that cannot work; the message names the key and what is allowed."""
 
 
+class TrainingDiverged(RuntimeError):
+    """A non-finite loss or parameter; the message names the iteration and the value."""
+
+
 @dataclass
 class Agent:
     policy: TensorDictModuleBase  # deterministic: evaluation and deployment

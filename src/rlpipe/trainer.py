@@ -15,7 +15,7 @@ from hydra.utils import get_method, instantiate
 from omegaconf import DictConfig, OmegaConf
 from tqdm import tqdm
 
-from rlpipe.agent import Agent
+from rlpipe.agent import Agent, TrainingDiverged
 from rlpipe.config import check_config
 from rlpipe.envs import make_env
 from rlpipe.evaluation import episode_returns, random_policy
@@ -39,6 +39,11 @@ def make_update(agent: Agent, compile: bool):
     # Per-call Python overhead in the loss dominates at these network sizes; compiling the whole
     # step roughly halves it here (FACTS.md, benchmarks/throughput.py).
     return torch.compile(update) if compile else update
+
+
+def last_checkpoint(ckpt_dir: Path) -> Path | None:
+    found = sorted(ckpt_dir.glob("iter_*.pt"))
+    return found[-1] if found else None
 
 
 def seed_everything(seed: int) -> None:
@@ -104,6 +109,9 @@ def train(cfg: DictConfig, run_dir: Path) -> dict:
         iteration += 1
         for _ in range(agent.updates_per_batch):
             loss = update(agent.replay_buffer.sample() if agent.replay_buffer is not None else batch)
+            if not torch.isfinite(loss):  # stop before a poisoned step reaches a checkpoint
+                raise TrainingDiverged(f"iteration {iteration}: the loss is {loss.item()}; the last good checkpoint "
+                                       f"is {last_checkpoint(ckpt_dir)}")
             if agent.target_updater is not None:
                 agent.target_updater.step()
             for schedule in agent.schedules:
@@ -113,6 +121,10 @@ def train(cfg: DictConfig, run_dir: Path) -> dict:
         if evaluated:
             eval_mean, eval_std = evaluate(iteration)
         if evaluated or iteration % t.log_every == 0:
+            bad = [name for name, p in agent.loss.named_parameters() if not torch.isfinite(p).all()]
+            if bad:
+                raise TrainingDiverged(f"iteration {iteration}: non-finite values in {bad[0]}; the last good "
+                                       f"checkpoint is {last_checkpoint(ckpt_dir)}")
             now = time.perf_counter()
             rate = (iteration - last_iteration) / (now - last_time)
             last_iteration, last_time = iteration, now
