@@ -150,3 +150,22 @@ def test_a_nan_loss_stops_the_run_and_keeps_the_last_good_checkpoint(tmp_path, m
         train(cfg, tmp_path / "run")
     assert [p.name for p in (tmp_path / "run" / "checkpoints").glob("*.pt")] == ["iter_00000100.pt"]
     assert load_checkpoint(tmp_path / "run" / "checkpoints" / "iter_00000100.pt")["iteration"] == 100
+
+
+def test_final_policy_choice_does_not_change_training(tmp_path):
+    """`algo=dqn env=mountaincar` differs from the tutorial experiment only in trainer.final_policy, so
+    both train identically: the same seed gives the same curve and weights, only the reported agent differs."""
+    a = compose_config(["algo=dqn", "env=mountaincar"])
+    b = compose_config(["experiment=mountaincar_dqn_tutorial"])
+    a.trainer.final_policy = b.trainer.final_policy
+    assert a == b
+    strip = lambda rows: [{k: v for k, v in r.items() if k not in ("wall_time_s", "iterations_per_s")} for r in rows]  # noqa: E731
+    runs = {}
+    for policy in ("best_eval", "last"):
+        cfg = compose_config([*SMALL, f"trainer.final_policy={policy}"])
+        runs[policy] = train(cfg, tmp_path / policy)
+    rows = {p: strip(read_metrics(tmp_path / p / "metrics.csv")) for p in runs}
+    assert rows["best_eval"] == rows["last"]
+    assert runs["best_eval"]["last_policy_return"] == runs["last"]["last_policy_return"]
+    assert runs["last"]["final_return_mean"] == runs["last"]["last_policy_return"]["mean"]
+    assert runs["best_eval"]["final_return_mean"] == runs["best_eval"]["best_eval_policy_return"]["mean"]

@@ -1,5 +1,5 @@
-# DQN (rlpipe/algos/dqn.py). These defaults improve on the tutorial (experiment=mountaincar_dqn_tutorial,
-# which sets the TF-Agents values); README "Why the defaults differ" says why each one differs.
+# DQN (rlpipe/algos/dqn.py): generic defaults. With env=mountaincar, conf/tuned/dqn_mountaincar.yaml
+# pins the tutorial's training values instead (README "Why the defaults are the tutorial's training").
 name: dqn
 builder: rlpipe.algos.dqn.make_agent
 frames_per_batch: 4       # env steps collected per iteration (tutorial: collect_steps_per_iteration)
@@ -9,7 +9,7 @@ buffer_size: 100000       # FIFO: the oldest transition is overwritten first
 init_random_frames: 10000 # uniform random policy before training starts
 lr: 5.0e-4
 lr_end_factor: 0.1        # learning rate decays linearly to lr * lr_end_factor over the run (1.0: constant)
-gamma: 0.99               # MountainCar: 1.0, see conf/tuned/dqn_mountaincar.yaml
+gamma: 0.99
 loss_function: l2         # squared TD error (TF-Agents element_wise_squared_loss); smooth_l1 for Huber
 double_dqn: true
 max_grad_norm: null

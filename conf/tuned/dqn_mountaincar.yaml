@@ -1,8 +1,16 @@
 # @package _global_
 # Applied to `algo=dqn env=mountaincar` (the defaults list's `optional tuned: ${algo}_${env}`).
-# Measured here (README, benchmarks): the tutorial's undiscounted, time-limit-terminal targets learn a
-# better MountainCar policy than gamma=0.99 with bootstrapped truncation (seed 0: -143 vs about -100).
+# The tutorial's training recipe (experiment/mountaincar_dqn_tutorial.yaml, where each value is
+# explained) learned better here than every variant tried (README "Why the defaults are the tutorial's
+# training"), so these defaults train exactly as the tutorial; they differ in `trainer.final_policy`
+# (config.yaml: best_eval), which picks the agent after training and does not change training.
 algo:
-  gamma: 1.0                  # Q ~ -(shaped steps to the flag or to step 200): large action gaps
+  gamma: 1.0
+  double_dqn: false
+  lr_end_factor: 1.0
+  exploration:
+    base_epsilon: 0.1
 env:
-  truncation_is_terminal: true  # keeps gamma=1 values bounded by the 200-step horizon
+  num_envs: 1
+  truncation_is_terminal: true
+  normalize_observations: false
