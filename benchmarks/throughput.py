@@ -3,10 +3,11 @@ in one process, alternating, so that the machine's noise hits both alike.
 
     python benchmarks/throughput.py [--iterations 6000] [--repeats 2]
 
-Both loops: MountainCar-v0 with `num_envs` copies x `4 / num_envs` steps per iteration (4 frames),
-epsilon-greedy 2-100-50-3 Q-network at epsilon 0.01 (the steady state of 125k of the 150k
-iterations), a 100k FIFO replay, one Adam step on a batch of 256 per iteration, a hard target update
-every 1000 steps. The plain loop is eager, as a reader would write it; the trainer runs with its
+Both loops: the `algo=dqn env=mountaincar` maths (undiscounted, time-limit ends terminal) on
+MountainCar-v0 with `num_envs` copies x `4 / num_envs` steps per iteration (4 frames; the defaults
+use 1 x 4), an epsilon-greedy 2-100-50-3 Q-network at epsilon 0.01 (the end of the schedule, where
+125k of the 150k iterations run), a 100k FIFO replay, one Adam step on a batch of 256 per iteration, a
+hard target update every 1000 steps. The plain loop is eager, as a reader would write it; the trainer runs with its
 defaults (`trainer.compile=true`) and is timed from its own per-interval rates once compiled.
 """
 
@@ -40,7 +41,7 @@ def plain_loop(iterations: int, num_envs: int, seed: int = 0, warmup: int = 10_0
     q, target = net(), net()
     target.load_state_dict(q.state_dict())
     optimizer = torch.optim.Adam(q.parameters(), lr=5e-4)
-    capacity, batch, gamma, steps_per_iteration = 100_000, 256, 0.99, 4 // num_envs
+    capacity, batch, gamma, steps_per_iteration = 100_000, 256, 1.0, 4 // num_envs
     b_obs, b_next = np.zeros((capacity, 2), np.float32), np.zeros((capacity, 2), np.float32)
     b_act, b_rew, b_term = np.zeros(capacity, np.int64), np.zeros(capacity, np.float32), np.zeros(capacity, np.float32)
     size = pos = 0
@@ -58,7 +59,7 @@ def plain_loop(iterations: int, num_envs: int, seed: int = 0, warmup: int = 10_0
                 for i in np.flatnonzero(info["_final_obs"]):
                     final[i] = info["final_obs"][i]
             idx = (pos + np.arange(num_envs)) % capacity
-            b_obs[idx], b_next[idx], b_act[idx], b_rew[idx], b_term[idx] = obs, final, action, reward, terminated
+            b_obs[idx], b_next[idx], b_act[idx], b_rew[idx], b_term[idx] = obs, final, action, reward, terminated | truncated
             pos = (pos + num_envs) % capacity
             size = min(size + num_envs, capacity)
             obs = nxt
@@ -93,7 +94,7 @@ def trainer_loop(iterations: int, num_envs: int, compile: bool) -> float:
         f"trainer.iterations={iterations}", f"trainer.eval_every={iterations}", "trainer.log_every=250",
         "trainer.checkpoint_every=1000000", "trainer.progress_bar=false", "trainer.final_eval_episodes=1",
         "trainer.eval_episodes=1", f"trainer.compile={compile}", f"env.num_envs={num_envs}",
-        "algo.exploration.eps_init=0.01", "algo.exploration.eps_end=0.01",
+        "algo.exploration.eps_init=0.01", "algo.exploration.eps_end=0.01", "algo.exploration.base_epsilon=0",
     ])
     with tempfile.TemporaryDirectory() as run:
         train(cfg, Path(run))

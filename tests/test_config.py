@@ -50,6 +50,8 @@ def test_tutorial_experiment_is_the_tutorial_as_it_ran():
 ])
 def test_invalid_values_name_the_key(override, key):
     overrides = [override, "algo.exploration.eps_init=0.5"] if "eps_end" in override else [override]
+    if "frames_per_batch" in override:
+        overrides.append("env.num_envs=4")  # 6 frames cannot be split over 4 copies
     with pytest.raises(ConfigError, match=key.replace(".", r"\.")):
         check_config(compose_config(overrides))
 

@@ -22,7 +22,7 @@ def _agent(overrides=()):
 
 @pytest.mark.parametrize("steps, expected", [(0, 1.0), (12_500, 0.505), (25_000, 0.01), (30_000, 0.01)])
 def test_epsilon_decays_linearly_per_gradient_step(steps, expected):
-    agent, _ = _agent()
+    agent, _ = _agent(["algo.exploration.base_epsilon=0.0"])
     exploration = agent.schedules[0]
     exploration.step(steps)
     assert float(exploration.eps) == pytest.approx(expected, abs=1e-4)
