@@ -59,7 +59,8 @@ def plain_loop(iterations: int, num_envs: int, seed: int = 0, warmup: int = 10_0
                 for i in np.flatnonzero(info["_final_obs"]):
                     final[i] = info["final_obs"][i]
             idx = (pos + np.arange(num_envs)) % capacity
-            b_obs[idx], b_next[idx], b_act[idx], b_rew[idx], b_term[idx] = obs, final, action, reward, terminated | truncated
+            done = terminated | truncated  # time-limit ends terminal, as in the defaults
+            b_obs[idx], b_next[idx], b_act[idx], b_rew[idx], b_term[idx] = obs, final, action, reward, done
             pos = (pos + num_envs) % capacity
             size = min(size + num_envs, capacity)
             obs = nxt
