@@ -21,7 +21,7 @@ trainer:               # rlpipe/trainer.py
   log_every: 200
   checkpoint_every: 10000
   keep_checkpoints: 3
-  compile: true        # torch.compile the update step (~25 s once; about 1.6x faster updates here)
+  compile: true        # torch.compile the update step (~25 s once; about 2x faster updates here)
   torch_threads: 1     # small networks: one thread per run is fastest and lets runs share cores
   progress_bar: true
 
