@@ -87,3 +87,32 @@ def test_dqn_refuses_continuous_actions():
     env = make_env(cfg.env, train=True, seed=0)
     with pytest.raises(ConfigError, match="discrete action space"):
         make_agent(cfg.algo, env, total_updates=10)
+
+
+def _online_and_target(loss):
+    online = loss.value_network_params.flatten_keys()
+    target = loss.target_value_network_params.flatten_keys()
+    key = next(k for k in online.keys() if k.endswith("weight"))
+    return online[key], target[key]
+
+
+def test_hard_target_update_replaces_the_target_every_period():
+    agent, _ = _agent(["algo.target_update.period=3"])
+    online, target = _online_and_target(agent.loss)
+    with torch.no_grad():
+        online.add_(1.0)  # as if trained
+    for _ in range(2):
+        agent.target_updater.step()
+        assert not torch.equal(online, target)
+    agent.target_updater.step()
+    assert torch.equal(online, target)  # replaced on the 3rd gradient step
+
+
+def test_soft_target_update_moves_by_tau():
+    agent, _ = _agent(["algo.target_update.tau=0.25"])
+    online, target = _online_and_target(agent.loss)
+    with torch.no_grad():
+        online.add_(1.0)
+    before = target.clone()
+    agent.target_updater.step()
+    torch.testing.assert_close(target, before + 0.25 * (online - before))

@@ -47,7 +47,9 @@ def make_agent(cfg: DictConfig, env: EnvBase, total_updates: int) -> Agent:
                    action_space=action_spec)
     loss.make_value_estimator(ValueEstimators.TD0, gamma=cfg.gamma)
     if cfg.target_update.tau is None:
-        target_updater = HardUpdate(loss, value_network_update_interval=cfg.target_update.period)
+        # TorchRL's HardUpdate copies when its counter, which runs 0..interval, equals interval: every
+        # interval + 1 steps. TF-Agents' target_update_period=N copies every N steps.
+        target_updater = HardUpdate(loss, value_network_update_interval=cfg.target_update.period - 1)
     else:
         target_updater = SoftUpdate(loss, tau=cfg.target_update.tau)
 
