@@ -128,12 +128,13 @@ def train(cfg: DictConfig, run_dir: Path) -> dict:
             now = time.perf_counter()
             rate = (iteration - last_iteration) / (now - last_time)
             last_iteration, last_time = iteration, now
+            extra = agent.metrics()
             metrics.log({"iteration": iteration, "frames": frames, "loss": loss.item(),
                          "eval_return_mean": eval_mean if evaluated else None,
                          "eval_return_std": eval_std if evaluated else None,
-                         "wall_time_s": now - start, "iterations_per_s": rate, **agent.metrics()})
+                         "wall_time_s": now - start, "iterations_per_s": rate, **extra})
             bar.update(iteration - bar.n)
-            bar.set_postfix(eval_return=f"{eval_mean:.1f}", **{k: f"{v:.3f}" for k, v in agent.metrics().items()})
+            bar.set_postfix(eval_return=f"{eval_mean:.1f}", **{k: f"{v:.3f}" for k, v in extra.items()})
         if iteration % t.checkpoint_every == 0 and iteration < t.iterations:
             checkpoint(iteration, frames)
     bar.close()

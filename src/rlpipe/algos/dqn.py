@@ -8,7 +8,7 @@ from omegaconf import DictConfig
 from tensordict.nn import TensorDictSequential
 from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 from torchrl.envs import EnvBase
-from torchrl.modules import QValueActor
+from torchrl.modules import EGreedyModule, QValueActor
 from torchrl.objectives import DQNLoss, HardUpdate, SoftUpdate, ValueEstimators
 
 from rlpipe.agent import Agent, ConfigError
@@ -40,7 +40,7 @@ def make_agent(cfg: DictConfig, env: EnvBase, total_updates: int) -> Agent:
     if floor > 0:
         # The tutorial wraps its decaying epsilon around TF-Agents' own 0.1-greedy collect policy:
         # random with prob eps(t), else random with prob `floor`. Two EGreedy layers are exactly that.
-        explorers.insert(0, LinearEGreedyModule(action_spec, eps_init=floor, eps_end=floor, annealing_num_steps=1))
+        explorers.insert(0, EGreedyModule(action_spec, eps_init=floor, eps_end=floor))  # constant: never stepped
     collect_policy = TensorDictSequential(q_actor, *explorers)
 
     loss = DQNLoss(q_actor, loss_function=cfg.loss_function, delay_value=True, double_dqn=cfg.double_dqn,
