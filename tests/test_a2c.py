@@ -92,9 +92,18 @@ def test_one_batch_over_workers_is_the_mean_of_the_workers_gradients():
     together = _grads(agent, data)
     per_worker = [_grads(agent, data[w : w + 1]) for w in range(2)]
     torch.testing.assert_close(together, (per_worker[0] + per_worker[1]) / 2, rtol=1e-5, atol=1e-7)
-    # ...and as much data from one worker (1 x 64) gives an update of the same form and size.
-    one = _grads(agent, _fixed_segment(1, 64))
-    assert one.shape == together.shape and torch.isfinite(one).all()
+
+
+def test_one_worker_x_64_steps_is_the_same_update_as_two_workers_x_32():
+    """Where worker 0's segment ends in a terminal state, the 64 steps of one worker and the 2 x 32 of
+    two workers are the same transitions with the same returns: the update must be identical."""
+    torch.manual_seed(0)
+    agent, _, _ = _agent(overrides=["algo.entropy_coef=0.0"])
+    data = _fixed_segment(2, 32)
+    data["next", "terminated"][0, -1] = data["next", "done"][0, -1] = True  # the seam is an episode end
+    two = _grads(agent, data)
+    one = _grads(agent, data.reshape(1, 64))
+    torch.testing.assert_close(one, two, rtol=1e-5, atol=1e-7)
 
 
 def test_a2c_update_runs_through_the_trainers_update_step():
@@ -113,6 +122,89 @@ def test_actor_that_does_not_fit_the_action_space_is_refused():
         _agent("cartpole", ["algo.actor.distribution=normal"])
     with pytest.raises(ConfigError, match="does not fit this env's continuous actions"):
         _agent("lunarlander_continuous", ["algo.actor.distribution=categorical"])
+
+
+@pytest.mark.parametrize("network,state_keys", [("gru", ["recurrent_state"]),
+                                                ("lstm", ["recurrent_state_h", "recurrent_state_c"])])
+def test_recurrent_actor_state_is_carried_and_reset_by_the_collector(network, state_keys):
+    from torchrl.collectors import Collector
+
+    torch.manual_seed(0)
+    cfg = compose_config(["algo=a2c", "env=cartpole", "env.num_envs=2", f"algo.actor.network={network}"])
+    agent = make_agent(cfg.algo, make_env(cfg.env, train=True, seed=0), total_updates=10)
+    env = make_env(cfg.env, train=True, seed=0, policy_transforms=agent.env_transforms)
+    collector = Collector(env, agent.collect_policy, frames_per_batch=2 * 100, total_frames=200)
+    batch = next(iter(collector))
+    collector.shutdown()
+    assert batch.shape == (2, 100)
+    is_init = batch["is_init"].squeeze(-1)
+    assert is_init[:, 0].all() and is_init[:, 1:].any(), "CartPole episodes under a fresh policy end within 100 steps"
+    for key in state_keys:
+        state = batch[key]
+        assert (state[is_init] == 0).all()  # reset at every episode start
+        carried = ~is_init[:, 1:]
+        torch.testing.assert_close(state[:, 1:][carried], batch["next", key][:, :-1][carried])  # carried on
+        assert state[:, 1:][carried].abs().sum() > 0
+    # The loss re-runs each segment through the cell (recurrent mode): it must reproduce the
+    # log-probabilities the collector sampled with, resets included.
+    from torchrl.modules import set_recurrent_mode
+
+    with torch.no_grad(), set_recurrent_mode(True):
+        log_prob = agent.loss.actor_network.get_dist(batch.clone()).log_prob(batch["action"])
+    torch.testing.assert_close(log_prob, batch["action_log_prob"], rtol=1e-4, atol=1e-5)
+    assert type(agent.loss).__name__ == "SegmentA2CLoss"
+
+
+def test_first_layer_l2_is_keras_l2_on_the_first_weight_only():
+    agent, _, _ = _agent(overrides=["algo.actor.l2=0.01", "algo.critic.l2=0.01"])
+    decayed = [g for g in agent.optimizer.param_groups if g["weight_decay"] > 0]
+    assert len(decayed) == 2 and all(g["weight_decay"] == 0.02 for g in decayed)  # d/dw 0.01 * ||w||^2
+    first = agent.loss.actor_network.module[0].module[0].module[0]  # body -> trunk -> first Linear
+    assert decayed[0]["params"][0] is first.weight and len(decayed[0]["params"]) == 1
+    total = sum(len(g["params"]) for g in agent.optimizer.param_groups)
+    assert total == len(list(agent.loss.actor_network.parameters())) + len(list(agent.loss.critic_network.parameters()))
+
+
+def test_worker_processes_each_step_their_own_envs_and_train(tmp_path):
+    """collector=multisync: 2 worker processes x 2 env copies x num_steps frames per update, every
+    worker seeded apart, and the run completes with its outputs."""
+    from conftest import run_train
+
+    run = tmp_path / "run"
+    result = run_train(["algo=a2c", "env=cartpole", "collector=multisync", "collector.num_workers=2", "env.num_envs=2",
+                        "algo.num_steps=8", "trainer.iterations=20", "trainer.eval_every=10", "trainer.log_every=10",
+                        "trainer.checkpoint_every=10", "trainer.eval_episodes=2", "trainer.final_eval_episodes=2",
+                        "trainer.compile=false", "trainer.progress_bar=false", f"hydra.run.dir={run}"], cwd=tmp_path)
+    assert result.returncode == 0, result.stderr[-3000:]
+    import json
+
+    summary = json.loads((run / "summary.json").read_text())
+    assert summary["frames"] == 20 * 2 * 2 * 8
+
+
+def test_multisync_collector_batches_stack_workers_with_distinct_seeds():
+    from functools import partial
+
+    from hydra.utils import instantiate
+
+    cfg = compose_config(["algo=a2c", "env=lunarlander_continuous", "env.num_envs=2", "collector=multisync"])
+    agent = make_agent(cfg.algo, make_env(cfg.env, train=True, seed=0), total_updates=10)
+    collector = instantiate(cfg.collector, create_env_fn=partial(make_env, cfg.env, train=True, seed=0),
+                            policy=agent.collect_policy, frames_per_batch=2 * 2 * 16, total_frames=128)
+    collector.set_seed(0)
+    batches = iter(collector)
+    batch = next(batches)
+    assert batch.shape == (2, 2, 16)  # [worker, env copy, time]
+    first = batch["observation"][:, :, 0].reshape(4, -1)
+    assert len({tuple(o.tolist()) for o in first}) == 4  # four different starting states
+    assert (batch["loc"].abs() < 0.99).all()
+    # The workers act with the trainer's current weights: a change here shows in the next batch.
+    with torch.no_grad():
+        heads = next(m for m in agent.collect_policy.modules() if type(m).__name__ == "GaussianHeads")
+        heads.loc.bias.fill_(10.0)
+    batch = next(batches)
+    collector.shutdown()
+    assert (batch["loc"] > 0.99).all()
 
 
 @pytest.mark.slow

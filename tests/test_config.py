@@ -47,9 +47,17 @@ def test_tutorial_experiment_is_the_tutorial_as_it_ran():
     ("trainer.iterations=0", "trainer.iterations"),
     ("algo.gamma=0", "algo.gamma"), ("algo.gamma=1.5", "algo.gamma"),
     ("env.num_envs=0", "env.num_envs"), ("algo.frames_per_batch=6", "algo.frames_per_batch"),
+    ("algo=a2c algo.num_steps=0", "algo.num_steps"), ("algo=a2c algo.actor.lr=-1", "algo.actor.lr"),
+    ("algo=a2c algo.gae_lambda=1.5", "algo.gae_lambda"),
+    ("algo=a2c algo.actor.network=transformer", "algo.actor.network"),
+    ("algo=a2c algo.entropy_coef=-0.1", "algo.entropy_coef"),
+    ("algo=a2c collector=multisync collector.num_workers=0", "collector.num_workers"),
 ])
 def test_invalid_values_name_the_key(override, key):
-    overrides = [override, "algo.exploration.eps_init=0.5"] if "eps_end" in override else [override]
+    *context, override = override.split(" ")  # the value under test comes last, after its context
+    overrides = [*context, override]
+    if "eps_end" in override:
+        overrides.append("algo.exploration.eps_init=0.5")
     if "frames_per_batch" in override:
         overrides.append("env.num_envs=4")  # 6 frames cannot be split over 4 copies
     with pytest.raises(ConfigError, match=key.replace(".", r"\.")):

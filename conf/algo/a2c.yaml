@@ -11,10 +11,13 @@ loss_critic_type: l2
 lr_end_factor: 1.0
 max_grad_norm: null
 actor:
+  network: mlp          # mlp | lstm | gru: a recurrent cell replaces the first hidden layer
   num_cells: [128, 64, 32]
   distribution: auto    # normal (tanh mean, softplus scale) for continuous actions, categorical for discrete
   min_scale: 1.0e-4
   lr: 5.0e-5
+  l2: 0.0               # Keras-style l2 factor on the first layer's weights (the report's l2 is 0.01, never applied)
 critic:
   num_cells: [128, 64]
   lr: 1.0e-2
+  l2: 0.0

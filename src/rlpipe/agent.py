@@ -14,6 +14,7 @@ from typing import Any
 import torch
 from tensordict.nn import TensorDictModuleBase
 from torchrl.data import ReplayBuffer
+from torchrl.envs import Transform
 from torchrl.objectives import LossModule, TargetNetUpdater
 
 
@@ -40,6 +41,10 @@ class Agent:
     max_grad_norm: float | None = None
     metrics: Callable[[], dict[str, float]] = dict  # algorithm-specific values to log (e.g. epsilon)
     postproc: Callable | None = None  # applied by the collector to each batch (e.g. keep what replay needs)
+    # Fresh transforms that every env the policy acts in needs (e.g. a recurrent state's primer);
+    # a factory, because worker processes build their own envs.
+    env_transforms: Callable[[], list[Transform]] | None = None
+    compilable: bool = True  # False where torch.compile would recompile the update on every batch
 
     def state_dict(self) -> dict[str, Any]:
         return {

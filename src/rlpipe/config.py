@@ -21,6 +21,9 @@ def check_config(cfg: DictConfig) -> None:
         _need(int(t[key]) >= 1, f"trainer.{key}", t[key], "an integer >= 1")
     _need(t.final_policy in ("best_eval", "last"), "trainer.final_policy", t.final_policy, "best_eval or last")
     _need(int(env.num_envs) >= 1, "env.num_envs", env.num_envs, "an integer >= 1")
+    if "num_workers" in cfg.collector:
+        _need(int(cfg.collector.num_workers) >= 1, "collector.num_workers", cfg.collector.num_workers,
+              "an integer >= 1")
     _need(int(env.max_episode_steps) >= 1, "env.max_episode_steps", env.max_episode_steps, "an integer >= 1")
 
     for key in ("lr", "actor.lr", "critic.lr"):
@@ -33,6 +36,12 @@ def check_config(cfg: DictConfig) -> None:
               f"a multiple of env.num_envs={env.num_envs}")
     if "num_steps" in algo:
         _need(algo.num_steps >= 1, "algo.num_steps", algo.num_steps, "an integer >= 1")
+    if "actor" in algo and "network" in algo.actor:
+        _need(algo.actor.network in ("mlp", "lstm", "gru"), "algo.actor.network", algo.actor.network,
+              "one of mlp, lstm, gru")
+    for key in ("actor.l2", "critic.l2", "entropy_coef"):
+        if OmegaConf.select(algo, key) is not None:
+            _need(OmegaConf.select(algo, key) >= 0, f"algo.{key}", OmegaConf.select(algo, key), ">= 0")
     if "gae_lambda" in algo:
         _need(0 <= algo.gae_lambda <= 1, "algo.gae_lambda", algo.gae_lambda, "in [0, 1]")
     _need(algo.updates_per_batch >= 1, "algo.updates_per_batch", algo.updates_per_batch, "an integer >= 1")

@@ -3,6 +3,8 @@ truncation-as-termination) that `conf/env/*.yaml` switch on and off."""
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import gymnasium as gym
 import torch
 from hydra.utils import instantiate
@@ -79,12 +81,14 @@ def bounds_normalization(env: EnvBase) -> ObservationNorm:
 
 
 def make_env(
-    cfg: DictConfig, *, train: bool, seed: int, num_envs: int | None = None, render_mode: str | None = None
+    cfg: DictConfig, *, train: bool, seed: int, num_envs: int | None = None, render_mode: str | None = None,
+    policy_transforms: Callable[[], list[Transform]] | None = None,
 ) -> EnvBase:
     """The training env (shaped, `cfg.num_envs` copies) or an evaluation env (true reward).
 
     `num_envs` overrides the copy count; evaluation uses one copy per episode it runs at once.
-    Shaping reads the raw observation, so it comes before any normalisation.
+    Shaping reads the raw observation, so it comes before any normalisation. `policy_transforms`
+    makes what the policy needs from the env (`Agent.env_transforms`); it goes last.
     """
     num_envs = cfg.num_envs if num_envs is None else num_envs
     base = _gym_env(cfg, num_envs, render_mode)
@@ -95,6 +99,8 @@ def make_env(
         transforms.append(TruncationAsTermination())
     if cfg.get("normalize_observations", False):
         transforms.append(bounds_normalization(base))
+    if policy_transforms is not None:
+        transforms += policy_transforms()
     env = TransformedEnv(base, Compose(*transforms))
     env.set_seed(seed)
     return env

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import random
 import time
+from functools import partial
 from pathlib import Path
 from types import SimpleNamespace
 
@@ -60,16 +61,26 @@ def train(cfg: DictConfig, run_dir: Path) -> dict:
     seed_everything(cfg.seed)
     (run_dir / "config.yaml").write_text(OmegaConf.to_yaml(cfg, resolve=True))
 
-    train_env = make_env(cfg.env, train=True, seed=cfg.seed)
+    spec_env = make_env(cfg.env, train=True, seed=cfg.seed)  # what the agent's networks are shaped by
     eval_env = make_env(cfg.env, train=False, seed=cfg.seed + 1, num_envs=t.eval_episodes)
     make_agent = get_method(cfg.algo.builder)
-    agent: Agent = make_agent(cfg.algo, train_env, total_updates=t.iterations * cfg.algo.updates_per_batch)
+    agent: Agent = make_agent(cfg.algo, spec_env, total_updates=t.iterations * cfg.algo.updates_per_batch)
+    spec_env.close()
+    if agent.env_transforms is not None:  # built before the agent: building it later shifts the seeds' streams
+        for transform in agent.env_transforms():
+            eval_env.append_transform(transform)
+    # A factory, not an env: worker processes build their own.
+    env_factory = partial(make_env, cfg.env, train=True, seed=cfg.seed, policy_transforms=agent.env_transforms)
+    num_workers = cfg.collector.get("num_workers", 1)
+    frames_per_batch = agent.frames_per_batch * num_workers
     collector = instantiate(
-        cfg.collector, create_env_fn=train_env, policy=agent.collect_policy, frames_per_batch=agent.frames_per_batch,
-        total_frames=agent.init_random_frames + t.iterations * agent.frames_per_batch,
+        cfg.collector, create_env_fn=env_factory, policy=agent.collect_policy, frames_per_batch=frames_per_batch,
+        total_frames=agent.init_random_frames + t.iterations * frames_per_batch,
         init_random_frames=agent.init_random_frames, postproc=agent.postproc,
     )
-    update = make_update(agent, t.compile)
+    if num_workers > 1:  # every worker was built with cfg.seed: give each its own, consecutive seeds
+        collector.set_seed(cfg.seed)
+    update = make_update(agent, t.compile and agent.compilable)
     logger = instantiate(cfg.logger.backend, log_dir=str(run_dir)) if cfg.logger.backend else None
     metrics = MetricsLog(run_dir / "metrics.csv", logger)
     ckpt_dir = run_dir / "checkpoints"
@@ -145,7 +156,8 @@ def train(cfg: DictConfig, run_dir: Path) -> dict:
 
     # Final evaluation of the last weights and of the best evaluated ones, on the same fresh episodes.
     def final_returns() -> dict[str, float]:
-        env = make_env(cfg.env, train=False, seed=cfg.seed + 2, num_envs=t.final_eval_episodes)
+        env = make_env(cfg.env, train=False, seed=cfg.seed + 2, num_envs=t.final_eval_episodes,
+                       policy_transforms=agent.env_transforms)
         r = episode_returns(env, agent.policy, cfg.env.max_episode_steps)
         return {"mean": r.mean().item(), "std": r.std().item(), "min": r.min().item(), "max": r.max().item()}
 
