@@ -5,9 +5,9 @@ defaults:
   - env: mountaincar
   - collector: sync
   - logger: csv
-  - optional tuned: ${algo}_${env}  # settings for one algo/env pair, where measured better (conf/tuned/)
   - _self_
-  - experiment: null   # named, exact recipes: experiment=mountaincar_dqn_tutorial
+  - optional tuned: ${algo}_${env}  # settings for one algo/env pair, where measured better (conf/tuned/)
+  - experiment: null   # named, exact recipes (e.g. mountaincar_dqn_tutorial); they override tuned/
 
 seed: 0
 

@@ -45,6 +45,36 @@ def test_returns_and_advantages_match_a_hand_computation():
     torch.testing.assert_close(td["advantage"].squeeze(-1), returns - 2.0)
 
 
+def test_report_bootstrap_uses_the_last_state_acted_in():
+    """experiment=lunarlander_a2c_report replays the report code's V(s_{T-1}) bootstrap."""
+    from rlpipe.algos.a2c import bootstrap_from_last_state
+
+    agent, _, _ = _agent(overrides=["algo.gamma=0.5"])
+    critic = agent.loss.critic_network
+    for p in critic.parameters():
+        torch.nn.init.zeros_(p)
+    with torch.no_grad():
+        critic.module[0].weight[0, 0] = 1.0  # V(s) = relu(s_0) through the first layer
+        critic.module[2].weight.fill_(1.0 / critic.module[2].weight.shape[1])  # ...and the mean of the rest
+        critic.module[4].weight.fill_(1.0)
+    v = lambda obs: critic(TensorDict({"observation": obs}, obs.shape[:1]))["state_value"].squeeze(-1)  # noqa: E731
+    obs = torch.tensor([[1.0, 0, 0, 0], [2.0, 0, 0, 0], [3.0, 0, 0, 0]])  # s_0, s_1 (last acted in), s_2
+    td = TensorDict({
+        "observation": obs[:2], "action": torch.zeros(2, dtype=torch.long),
+        "next": {"observation": obs[1:], "reward": torch.ones(2, 1), "terminated": torch.zeros(2, 1, dtype=torch.bool),
+                 "done": torch.zeros(2, 1, dtype=torch.bool), "truncated": torch.zeros(2, 1, dtype=torch.bool)},
+    }, [2])
+    with torch.no_grad():
+        v_last, v_next = v(obs[1:2]).item(), v(obs[2:3]).item()
+        assert v_last != v_next
+        correct, report = td.clone(), bootstrap_from_last_state(td)
+        agent.loss.value_estimator(correct)
+        agent.loss.value_estimator(report)
+    assert torch.equal(td["next", "observation"], obs[1:])  # the collector's data is left alone
+    assert correct["value_target"][-1].item() == pytest.approx(1 + 0.5 * v_next)
+    assert report["value_target"][-1].item() == pytest.approx(1 + 0.5 * v_last)
+
+
 def test_gaussian_actor_shapes_bounds_and_log_prob():
     agent, env, _ = _agent("lunarlander_continuous")
     actor = agent.policy

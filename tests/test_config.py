@@ -13,7 +13,8 @@ from rlpipe.config import check_config
 @pytest.mark.parametrize("overrides", [
     [], ["algo=dqn", "env=mountaincar"], ["env=cartpole"], ["logger=tensorboard"],
     ["experiment=mountaincar_dqn_tutorial"], ["algo=a2c", "env=cartpole"], ["algo=a2c", "env=lunarlander_continuous"],
-    ["algo=a2c", "env=mountaincar"],
+    ["algo=a2c", "env=mountaincar"], ["experiment=lunarlander_a2c"], ["experiment=lunarlander_a2c_report"],
+    ["algo=a2c", "collector=multisync"], ["algo=a2c", "env=lunarlander_continuous", "algo.actor.network=gru"],
 ])
 def test_every_option_composes_and_passes_the_checks(overrides):
     cfg = compose_config(overrides)
@@ -26,6 +27,21 @@ def test_tuned_settings_apply_to_their_pair_only():
     assert (tuned.algo.gamma, tuned.env.truncation_is_terminal) == (1.0, True)
     other = compose_config(["algo=dqn", "env=cartpole"])
     assert (other.algo.gamma, other.env.truncation_is_terminal) == (0.99, False)
+
+
+def test_report_experiment_is_the_report_code():
+    cfg = compose_config(["experiment=lunarlander_a2c_report"])
+    a = cfg.algo
+    assert (a.num_steps, a.gamma, a.gae_lambda, a.bootstrap, a.critic_coef) == (32, 0.99, 1.0, "last_state", 0.5)
+    assert (a.actor.lr, a.critic.lr, a.actor.l2, a.critic.l2, a.max_grad_norm) == (5e-5, 1e-2, 0.0, 0.0, None)
+    assert (list(a.actor.num_cells), list(a.critic.num_cells)) == ([128, 64, 32], [128, 64])
+    assert cfg.env.reward_shaping is None and cfg.env.kwargs.continuous and cfg.trainer.iterations == 6000
+
+
+def test_tuned_lunarlander_recipe_is_the_pairs_default_and_the_experiment():
+    pair = compose_config(["algo=a2c", "env=lunarlander_continuous"])
+    assert pair == compose_config(["experiment=lunarlander_a2c"])
+    assert pair.env.num_envs * pair.algo.num_steps * pair.trainer.iterations <= 5_000_000
 
 
 def test_tutorial_experiment_is_the_tutorial_as_it_ran():

@@ -5,6 +5,7 @@ num_steps: 32           # steps per env copy per update (the report's num_steps)
 updates_per_batch: 1
 gamma: 0.99
 gae_lambda: 1.0         # 1.0: discounted returns bootstrapped at the segment end, advantage = G - V(s)
+bootstrap: next_state  # value of the state after the segment; last_state: the report code's V(s_{T-1})
 entropy_coef: 0.01
 critic_coef: 0.5        # critic MSE weighted 0.5
 loss_critic_type: l2

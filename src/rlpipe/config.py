@@ -42,6 +42,9 @@ def check_config(cfg: DictConfig) -> None:
     for key in ("actor.l2", "critic.l2", "entropy_coef"):
         if OmegaConf.select(algo, key) is not None:
             _need(OmegaConf.select(algo, key) >= 0, f"algo.{key}", OmegaConf.select(algo, key), ">= 0")
+    if "bootstrap" in algo:
+        _need(algo.bootstrap in ("next_state", "last_state"), "algo.bootstrap", algo.bootstrap,
+              "next_state or last_state")
     if "gae_lambda" in algo:
         _need(0 <= algo.gae_lambda <= 1, "algo.gae_lambda", algo.gae_lambda, "in [0, 1]")
     _need(algo.updates_per_batch >= 1, "algo.updates_per_batch", algo.updates_per_batch, "an integer >= 1")

@@ -88,6 +88,17 @@ class SegmentA2CLoss(A2CLoss):
             return super().forward(tensordict)
 
 
+def bootstrap_from_last_state(batch):
+    """The report's code bootstraps each segment with V(s_{T-1}), the last state acted in, where the
+    return needs V(s_T), the state after the last step: replays that off-by-one for its experiment.
+    A new entry, not an in-place write: the collector reuses its buffers for the next segment."""
+    last_state = batch["next", "observation"].clone()
+    last_state[..., -1, :] = batch["observation"][..., -1, :]
+    out = batch.exclude(("next", "observation"))
+    out.set(("next", "observation"), last_state)
+    return out
+
+
 def first_layer_l2(module: nn.Module, l2: float) -> list[dict]:
     """Parameter groups giving Keras' `kernel_regularizer=l2(l2)` on the first Linear's weight:
     Adam's (coupled) weight_decay adds wd * w to the gradient, the gradient of (wd / 2) * ||w||^2."""
@@ -124,6 +135,7 @@ def make_agent(cfg: DictConfig, env: EnvBase, total_updates: int) -> Agent:
         # Recurrent actors need every env they act in to mark episode starts and hold their state.
         env_transforms=partial(recurrent_env_transforms, actor) if recurrent else None,
         compilable=not recurrent,  # measured: recurrent mode recompiles per batch, ~1 update/s
+        postproc=bootstrap_from_last_state if cfg.bootstrap == "last_state" else None,
     )
 
 
