@@ -6,3 +6,4 @@ truncation_is_terminal: false
 normalize_observations: false # CartPole's velocities are unbounded
 reward_shaping: null
 plot_ylim: [0, 550]
+success: truncated       # evaluation success: balanced until the 500-step limit

@@ -10,3 +10,4 @@ reward_shaping:               # training env only; env.reward_shaping=null switc
   position_offset: 1.2
   velocity_coef: 0.1
 plot_ylim: [-250, 50]
+success: terminated      # evaluation success: the car reached the flag before the time limit

@@ -1,0 +1,83 @@
+"""Evaluate a trained agent: `python src/evaluate.py run=outputs/<run>` or `pretrained=<name>`.
+
+Rebuilds env and policy from the run's saved config, loads a checkpoint, runs `episodes`
+deterministic episodes on the unshaped env, prints mean, std, min, max and success rate, and
+writes them (with every episode's seed and return) to eval_<policy>_<checkpoint>.json.
+`video=true` films the agent and the random policy. Options: conf/evaluate.yaml.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import hydra
+import torch
+from omegaconf import DictConfig
+
+from rlpipe.envs import make_env
+from rlpipe.evaluation import random_policy, run_episodes, successes
+from rlpipe.run_outputs import versions, write_json
+from rlpipe.saved_agents import AgentLoadError, load_agent
+from rlpipe.video import record_episodes
+
+
+def evaluate(cfg: DictConfig) -> dict:
+    if cfg.policy not in ("trained", "random"):
+        raise AgentLoadError(f"policy={cfg.policy!r}: use trained or random")
+    if int(cfg.episodes) < 1:
+        raise AgentLoadError(f"episodes={cfg.episodes}: must be >= 1")
+    saved = load_agent(cfg.run, cfg.pretrained, cfg.checkpoint)
+    run_cfg, agent = saved.cfg, saved.agent
+    seed = run_cfg.seed + 2 if cfg.seed is None else int(cfg.seed)
+    out = Path(cfg.out) if cfg.out else Path(cfg.run) if cfg.run else Path("outputs/eval") / cfg.pretrained
+
+    env = make_env(run_cfg.env, train=False, seed=seed, num_envs=cfg.episodes,
+                   policy_transforms=agent.env_transforms)
+    torch.manual_seed(seed)  # the random policy's actions
+    policy = agent.policy if cfg.policy == "trained" else random_policy(env)
+    episodes = run_episodes(env, policy, run_cfg.env.max_episode_steps)
+    env.close()
+    returns = episodes["returns"]
+    report = {
+        "source": str(cfg.run or f"pretrained={cfg.pretrained}"), "checkpoint": str(saved.checkpoint),
+        "checkpoint_iteration": saved.iteration, "policy": cfg.policy, "algo": run_cfg.algo.name,
+        "env": run_cfg.env.name, "episodes": int(cfg.episodes), "seed": seed,
+        "episode_seeds": [seed + i for i in range(cfg.episodes)],
+        "mean": returns.mean().item(), "std": returns.std().item() if cfg.episodes > 1 else 0.0,
+        "min": returns.min().item(), "max": returns.max().item(),
+        "success": str(run_cfg.env.success),
+        "success_rate": successes(episodes, run_cfg.env.success).float().mean().item(),
+        "returns": returns.tolist(), "lengths": episodes["lengths"].tolist(), "versions": versions(),
+    }
+    if cfg.video:
+        films = {"trained": agent.policy, "random": None} if cfg.policy == "trained" else {"random": None}
+        report["videos"] = {
+            name: record_episodes(run_cfg.env, actor, out / "videos" / f"{saved.checkpoint.stem}_{name}",
+                                  episodes=cfg.video_episodes, seed=seed, policy_transforms=agent.env_transforms)
+            for name, actor in films.items()
+        }
+    path = out / f"eval_{cfg.policy}_{saved.checkpoint.stem}.json"
+    write_json(path, report)
+    report["path"] = str(path)
+    return report
+
+
+@hydra.main(version_base="1.3", config_path="../conf", config_name="evaluate")
+def main(cfg: DictConfig) -> None:
+    try:
+        r = evaluate(cfg)
+    except AgentLoadError as err:
+        print(f"evaluate: {err}", file=sys.stderr)
+        sys.exit(2)
+    print(f"{r['policy']} policy, {r['algo']} on {r['env']}, {r['episodes']} episodes (seeds {r['seed']}.."
+          f"{r['seed'] + r['episodes'] - 1}): mean {r['mean']:.1f} +- {r['std']:.1f}, min {r['min']:.1f}, "
+          f"max {r['max']:.1f}, success rate {r['success_rate']:.0%} (success: {r['success']})")
+    for name, video in r.get("videos", {}).items():
+        print(f"video ({name}): {video['path']} ({video['frames']} frames, returns "
+              f"{', '.join(f'{x:.1f}' for x in video['returns'])})")
+    print(f"report: {r['path']}")
+
+
+if __name__ == "__main__":
+    main()

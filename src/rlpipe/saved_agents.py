@@ -1,0 +1,98 @@
+"""Loading trained agents back: from a run directory (its saved config and a checkpoint) or from a
+shipped pretrained agent. Every way this can fail is one `AgentLoadError` line, never a traceback.
+
+Checkpoints are read with `torch.load(weights_only=True)`: a crafted pickle cannot run code.
+"""
+
+from __future__ import annotations
+
+import pickle
+import zipfile
+from dataclasses import dataclass
+from pathlib import Path
+
+from hydra.utils import get_method
+from omegaconf import DictConfig, OmegaConf
+
+from rlpipe.agent import Agent
+from rlpipe.envs import make_env
+from rlpipe.run_outputs import load_checkpoint
+
+PRETRAINED_DIR = Path(__file__).resolve().parent / "pretrained"
+
+
+class AgentLoadError(ValueError):
+    """A run, checkpoint or pretrained name that cannot give an agent; the message says why."""
+
+
+@dataclass
+class SavedAgent:
+    cfg: DictConfig  # the run's resolved config
+    agent: Agent
+    checkpoint: Path
+    iteration: int | None
+
+
+def pretrained_names() -> list[str]:
+    return sorted(p.name for p in PRETRAINED_DIR.iterdir() if (p / "policy.pt").exists())
+
+
+def resolve(run: str | None, pretrained: str | None, checkpoint: str) -> tuple[Path, Path]:
+    """(directory holding config.yaml, checkpoint file) for `run=` or `pretrained=`."""
+    if (run is None) == (pretrained is None):
+        raise AgentLoadError("give exactly one of run=<run directory> or pretrained=<name>")
+    if pretrained is not None:
+        if pretrained not in pretrained_names():
+            raise AgentLoadError(f"no pretrained agent {pretrained!r}; shipped: {', '.join(pretrained_names())}")
+        return PRETRAINED_DIR / pretrained, PRETRAINED_DIR / pretrained / "policy.pt"
+    run_dir = Path(run)
+    if not (run_dir / "config.yaml").is_file():
+        raise AgentLoadError(f"{run_dir} is not a run directory: it has no config.yaml")
+    if checkpoint == "latest":
+        found = sorted((run_dir / "checkpoints").glob("iter_*.pt"))
+        if not found:
+            raise AgentLoadError(f"{run_dir} has no checkpoint yet (checkpoints/iter_*.pt)")
+        return run_dir, found[-1]
+    if checkpoint == "best":
+        if not (run_dir / "best_policy.pt").is_file():
+            raise AgentLoadError(f"{run_dir} has no best_policy.pt (written when training ends): "
+                                 "use checkpoint=latest")
+        return run_dir, run_dir / "best_policy.pt"
+    path = Path(checkpoint)
+    if not path.is_file():
+        raise AgentLoadError(f"checkpoint {path} does not exist")
+    return run_dir, path
+
+
+def read_checkpoint(path: Path) -> dict:
+    try:
+        state = load_checkpoint(path)
+    except pickle.UnpicklingError as err:
+        raise AgentLoadError(f"{path} is not a weights file: torch.load(weights_only=True) refused it "
+                             f"({str(err).splitlines()[0]})") from None
+    except (RuntimeError, EOFError, zipfile.BadZipFile, OSError) as err:
+        raise AgentLoadError(f"{path} is truncated or corrupted ({str(err).splitlines()[0]})") from None
+    if not isinstance(state, dict) or not ({"policy", "agent"} & state.keys()) or "algo" not in state:
+        raise AgentLoadError(f"{path} is a torch file but not an rlpipe checkpoint")
+    return state
+
+
+def load_agent(run: str | None = None, pretrained: str | None = None, checkpoint: str = "latest") -> SavedAgent:
+    config_dir, path = resolve(run, pretrained, checkpoint)
+    cfg = OmegaConf.load(config_dir / "config.yaml")
+    state = read_checkpoint(path)
+    if (state["algo"], state["env"]) != (cfg.algo.name, cfg.env.name):
+        raise AgentLoadError(f"{path} holds a {state['algo']} agent for {state['env']}, but {config_dir} is "
+                             f"{cfg.algo.name} on {cfg.env.name}")
+    env = make_env(cfg.env, train=True, seed=cfg.seed)
+    agent: Agent = get_method(cfg.algo.builder)(cfg.algo, env, total_updates=1)
+    env.close()
+    try:
+        if "agent" in state:
+            agent.load_state_dict(state["agent"])
+        else:
+            agent.policy.load_state_dict(state["policy"])
+    except (RuntimeError, KeyError, ValueError) as err:
+        raise AgentLoadError(f"{path} does not fit the networks of {config_dir}/config.yaml "
+                             f"({str(err).splitlines()[0]})") from None
+    return SavedAgent(cfg, agent, path, state.get("iteration"))

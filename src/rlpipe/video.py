@@ -1,0 +1,51 @@
+"""Videos of whole episodes: only the env that records renders (rgb_array rendering slows
+LunarLander's stepping ~4x even when no frame is taken, so training and eval envs never render)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import torch
+from omegaconf import DictConfig
+from torchrl.envs import ExplorationType, set_exploration_type
+from torchrl.record import PixelRenderTransform
+
+from rlpipe.envs import make_env
+from rlpipe.evaluation import random_policy
+
+
+def write_video(path: Path, frames: list[np.ndarray], fps: int) -> Path:
+    """An MP4 (imageio with the imageio-ffmpeg wheel), or a GIF beside it where MP4 cannot be written."""
+    import imageio.v2 as imageio
+
+    path.parent.mkdir(parents=True, exist_ok=True)
+    try:
+        # ffmpeg's encoder wants sizes divisible by 16: imageio pads (600x400 -> 608x400).
+        imageio.mimwrite(path.with_suffix(".mp4"), frames, fps=fps, macro_block_size=16)
+        return path.with_suffix(".mp4")
+    except (ImportError, RuntimeError, OSError) as err:  # no ffmpeg binary / codec on this machine
+        print(f"MP4 not written ({err}); writing a GIF instead")
+        path.with_suffix(".mp4").unlink(missing_ok=True)
+        imageio.mimwrite(path.with_suffix(".gif"), frames, duration=1000 / fps, loop=0)
+        return path.with_suffix(".gif")
+
+
+@torch.no_grad()
+def record_episodes(env_cfg: DictConfig, policy, path: Path, *, episodes: int, seed: int,
+                    policy_transforms=None, fps: int = 30) -> dict:
+    """Renders `episodes` deterministic episodes of `policy` (or a uniform random one for
+    policy=None) on the unshaped env into one video; returns its path, frame count and returns."""
+    env = make_env(env_cfg, train=False, seed=seed, num_envs=1, render_mode="rgb_array",
+                   policy_transforms=policy_transforms)
+    env.append_transform(PixelRenderTransform(out_keys=["pixels"]))
+    actor = random_policy(env) if policy is None else policy
+    frames, returns = [], []
+    with set_exploration_type(ExplorationType.DETERMINISTIC):
+        for _ in range(episodes):
+            rollout = env.rollout(env_cfg.max_episode_steps, actor)  # resets first, stops at the episode's end
+            frames += [rollout["pixels"][0].numpy(), *rollout["next", "pixels"].numpy()]
+            returns.append(rollout["next", "reward"].sum().item())
+    env.close()
+    written = write_video(path, frames, fps)
+    return {"path": str(written), "frames": len(frames), "returns": returns}
