@@ -24,6 +24,7 @@ trainer:               # rlpipe/trainer.py
   compile: true        # torch.compile the update step (~25 s once; about 2x faster updates here)
   torch_threads: 1     # small networks: one thread per run is fastest and lets runs share cores
   progress_bar: true
+  video_every: null    # iterations between filmed evaluation episodes (<run>/videos/); null: none
 
 hydra:
   run:

@@ -19,6 +19,8 @@ def check_config(cfg: DictConfig) -> None:
     t, algo, env = cfg.trainer, cfg.algo, cfg.env
     for key in ("iterations", "eval_every", "eval_episodes", "final_eval_episodes", "log_every", "checkpoint_every"):
         _need(int(t[key]) >= 1, f"trainer.{key}", t[key], "an integer >= 1")
+    if t.get("video_every") is not None:
+        _need(int(t.video_every) >= 1, "trainer.video_every", t.video_every, "an integer >= 1 or null")
     _need(t.final_policy in ("best_eval", "last"), "trainer.final_policy", t.final_policy, "best_eval or last")
     _need(int(env.num_envs) >= 1, "env.num_envs", env.num_envs, "an integer >= 1")
     if "num_workers" in cfg.collector:

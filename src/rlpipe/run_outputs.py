@@ -93,21 +93,29 @@ def read_metrics(path: Path) -> list[dict[str, float | None]]:
 
 def plot_curve(metrics_csv: Path, png: Path, *, title: str, ylim: list[float] | None, baseline: float | None) -> None:
     """Average eval return vs iteration, as the tutorial plots it, with the random policy as a line."""
+    plot_curves({"greedy policy": metrics_csv}, png, title=title, ylim=ylim, baseline=baseline)
+
+
+def plot_curves(curves: dict[str, Path], png: Path, *, title: str, ylim: list[float] | None = None,
+                baseline: float | None = None, x: str = "iteration") -> None:
+    """One line of eval return per metrics CSV (a run, or each run of a sweep) against `x`
+    (iteration or frames)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    rows = [r for r in read_metrics(metrics_csv) if r["eval_return_mean"] is not None]
     fig, ax = plt.subplots(figsize=(7, 4.2))
-    ax.plot([r["iteration"] for r in rows], [r["eval_return_mean"] for r in rows], label="greedy policy")
+    for label, metrics_csv in curves.items():
+        rows = [r for r in read_metrics(metrics_csv) if r["eval_return_mean"] is not None]
+        ax.plot([r[x] for r in rows], [r["eval_return_mean"] for r in rows], label=label)
     if baseline is not None and math.isfinite(baseline):
         ax.axhline(baseline, color="grey", linestyle="--", label="random policy")
-    ax.set(xlabel="Iterations", ylabel="Average Return", title=title)
+    ax.set(xlabel="Iterations" if x == "iteration" else "Frames", ylabel="Average Return", title=title)
     if ylim:
         ax.set_ylim(*ylim)
     ax.grid(True)
-    ax.legend(loc="lower right")
+    ax.legend(loc="lower right", fontsize="small" if len(curves) > 4 else None)
     fig.tight_layout()
     atomic_write(png, lambda f: fig.savefig(f, format="png", dpi=100))
     plt.close(fig)

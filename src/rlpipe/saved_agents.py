@@ -43,7 +43,8 @@ def resolve(run: str | None, pretrained: str | None, checkpoint: str) -> tuple[P
         raise AgentLoadError("give exactly one of run=<run directory> or pretrained=<name>")
     if pretrained is not None:
         if pretrained not in pretrained_names():
-            raise AgentLoadError(f"no pretrained agent {pretrained!r}; shipped: {', '.join(pretrained_names())}")
+            shipped = ", ".join(pretrained_names()) or "none"
+            raise AgentLoadError(f"no pretrained agent {pretrained!r}; shipped: {shipped}")
         return PRETRAINED_DIR / pretrained, PRETRAINED_DIR / pretrained / "policy.pt"
     run_dir = Path(run)
     if not (run_dir / "config.yaml").is_file():
@@ -65,13 +66,22 @@ def resolve(run: str | None, pretrained: str | None, checkpoint: str) -> tuple[P
 
 
 def read_checkpoint(path: Path) -> dict:
+    if not zipfile.is_zipfile(path):  # torch.save writes zip archives; anything else is not ours
+        with path.open("rb") as f:
+            if f.read(4) == b"PK\x03\x04":  # a zip whose end (the central directory) is missing
+                raise AgentLoadError(f"{path} is truncated or corrupted (an incomplete torch.save archive)")
+        raise AgentLoadError(f"{path} is not a weights file (not a torch.save archive)")
     try:
         state = load_checkpoint(path)
     except pickle.UnpicklingError as err:
-        raise AgentLoadError(f"{path} is not a weights file: torch.load(weights_only=True) refused it "
-                             f"({str(err).splitlines()[0]})") from None
-    except (RuntimeError, EOFError, zipfile.BadZipFile, OSError) as err:
-        raise AgentLoadError(f"{path} is truncated or corrupted ({str(err).splitlines()[0]})") from None
+        blocked = next((line.strip() for line in str(err).splitlines() if "GLOBAL" in line), None)
+        if blocked is None:  # the pickle stream itself is damaged
+            raise AgentLoadError(f"{path} is truncated or corrupted (its pickled data cannot be read)") from None
+        raise AgentLoadError(f"{path} is not a weights file: it holds pickled objects that "
+                             f"torch.load(weights_only=True) refuses to build. {blocked}") from None
+    except Exception as err:  # a damaged archive fails in many ways (zip, pickle stream, decoding)
+        first = str(err).splitlines()[0] if str(err) else ""
+        raise AgentLoadError(f"{path} is truncated or corrupted ({type(err).__name__}: {first})") from None
     if not isinstance(state, dict) or not ({"policy", "agent"} & state.keys()) or "algo" not in state:
         raise AgentLoadError(f"{path} is a torch file but not an rlpipe checkpoint")
     return state
@@ -82,8 +92,8 @@ def load_agent(run: str | None = None, pretrained: str | None = None, checkpoint
     cfg = OmegaConf.load(config_dir / "config.yaml")
     state = read_checkpoint(path)
     if (state["algo"], state["env"]) != (cfg.algo.name, cfg.env.name):
-        raise AgentLoadError(f"{path} holds a {state['algo']} agent for {state['env']}, but {config_dir} is "
-                             f"{cfg.algo.name} on {cfg.env.name}")
+        raise AgentLoadError(f"{path} holds an algo={state['algo']} agent for {state['env']}, but {config_dir} "
+                             f"trains algo={cfg.algo.name} on {cfg.env.name}")
     env = make_env(cfg.env, train=True, seed=cfg.seed)
     agent: Agent = get_method(cfg.algo.builder)(cfg.algo, env, total_updates=1)
     env.close()

@@ -21,6 +21,7 @@ from rlpipe.config import check_config
 from rlpipe.envs import make_env
 from rlpipe.evaluation import episode_returns, random_policy
 from rlpipe.run_outputs import MetricsLog, plot_curve, save_checkpoint, versions, write_json
+from rlpipe.video import record_episodes
 
 
 def make_update(agent: Agent, compile: bool):
@@ -146,6 +147,9 @@ def train(cfg: DictConfig, run_dir: Path) -> dict:
                          "wall_time_s": now - start, "iterations_per_s": rate, **extra})
             bar.update(iteration - bar.n)
             bar.set_postfix(eval_return=f"{eval_mean:.1f}", **{k: f"{v:.3f}" for k, v in extra.items()})
+        if t.video_every and iteration % t.video_every == 0:  # only this env renders: rendering slows stepping
+            record_episodes(cfg.env, agent.policy, run_dir / "videos" / f"iter_{iteration:08d}", episodes=1,
+                            seed=cfg.seed + 3, policy_transforms=agent.env_transforms)
         if iteration % t.checkpoint_every == 0 and iteration < t.iterations:
             checkpoint(iteration, frames)
     bar.close()

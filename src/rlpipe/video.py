@@ -3,6 +3,7 @@ LunarLander's stepping ~4x even when no frame is taken, so training and eval env
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import numpy as np
@@ -13,6 +14,8 @@ from torchrl.record import PixelRenderTransform
 
 from rlpipe.envs import make_env
 from rlpipe.evaluation import random_policy
+
+os.environ.setdefault("SDL_VIDEODRIVER", "dummy")  # headless rgb_array rendering: no display, no SDL warnings
 
 
 def write_video(path: Path, frames: list[np.ndarray], fps: int) -> Path:
