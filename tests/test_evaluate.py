@@ -15,7 +15,6 @@ from conftest import CONF, ROOT, SMALL, run_train
 
 sys.path.insert(0, str(ROOT / "src"))
 from evaluate import evaluate  # noqa: E402
-
 from rlpipe.envs import make_env  # noqa: E402
 from rlpipe.saved_agents import AgentLoadError, load_agent, pretrained_names  # noqa: E402
 
@@ -66,7 +65,8 @@ def test_random_policy_report(dqn_run, tmp_path):
 def test_videos_decode_with_one_frame_per_step(dqn_run, tmp_path):
     import imageio.v3 as iio
 
-    report = evaluate(eval_config([f"run={dqn_run}", "episodes=2", "video=true", "video_episodes=1", f"out={tmp_path}"]))
+    report = evaluate(eval_config([f"run={dqn_run}", "episodes=2", "video=true", "video_episodes=1",
+                                   f"out={tmp_path}"]))
     for name in ("trained", "random"):
         video = report["videos"][name]
         frames = iio.imread(video["path"])
@@ -136,9 +136,8 @@ def test_run_without_checkpoint_and_best_before_the_end(dqn_run, tmp_path):
 
 
 def test_plot_redraws_a_run_and_a_sweep(dqn_run, tmp_path):
-    import subprocess
-
     import shutil
+    import subprocess
 
     for job in ("0", "1"):  # a sweep directory: one run per job
         shutil.copytree(dqn_run, tmp_path / "sweep" / job, ignore=shutil.ignore_patterns("*.pt", "*.mp4"))
