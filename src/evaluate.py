@@ -39,6 +39,7 @@ def evaluate(cfg: DictConfig) -> dict:
     episodes = run_episodes(env, policy, run_cfg.env.max_episode_steps)
     env.close()
     returns = episodes["returns"]
+    success = run_cfg.env.get("success")  # absent from configs saved before env.success existed
     report = {
         "source": str(cfg.run or f"pretrained={cfg.pretrained}"), "checkpoint": str(saved.checkpoint),
         "checkpoint_iteration": saved.iteration, "policy": cfg.policy, "algo": run_cfg.algo.name,
@@ -46,8 +47,8 @@ def evaluate(cfg: DictConfig) -> dict:
         "episode_seeds": [seed + i for i in range(cfg.episodes)],
         "mean": returns.mean().item(), "std": returns.std().item() if cfg.episodes > 1 else 0.0,
         "min": returns.min().item(), "max": returns.max().item(),
-        "success": str(run_cfg.env.success),
-        "success_rate": successes(episodes, run_cfg.env.success).float().mean().item(),
+        "success": None if success is None else str(success),
+        "success_rate": None if success is None else successes(episodes, success).float().mean().item(),
         "returns": returns.tolist(), "lengths": episodes["lengths"].tolist(), "versions": versions(),
     }
     if cfg.video:
@@ -70,9 +71,11 @@ def main(cfg: DictConfig) -> None:
     except AgentLoadError as err:
         print(f"evaluate: {err}", file=sys.stderr)
         sys.exit(2)
+    rate = (f"success rate {r['success_rate']:.0%} (success: {r['success']})" if r["success"] is not None
+            else "no success criterion in the run's env config")
     print(f"{r['policy']} policy, {r['algo']} on {r['env']}, {r['episodes']} episodes (seeds {r['seed']}.."
           f"{r['seed'] + r['episodes'] - 1}): mean {r['mean']:.1f} +- {r['std']:.1f}, min {r['min']:.1f}, "
-          f"max {r['max']:.1f}, success rate {r['success_rate']:.0%} (success: {r['success']})")
+          f"max {r['max']:.1f}, {rate}")
     for name, video in r.get("videos", {}).items():
         print(f"video ({name}): {video['path']} ({video['frames']} frames, returns "
               f"{', '.join(f'{x:.1f}' for x in video['returns'])})")

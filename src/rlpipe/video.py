@@ -18,11 +18,15 @@ from rlpipe.evaluation import random_policy
 os.environ.setdefault("SDL_VIDEODRIVER", "dummy")  # headless rgb_array rendering: no display, no SDL warnings
 
 
-def write_video(path: Path, frames: list[np.ndarray], fps: int) -> Path:
-    """An MP4 (imageio with the imageio-ffmpeg wheel), or a GIF beside it where MP4 cannot be written."""
+def write_video(path: Path, frames: list[np.ndarray], fps: int, gif: bool = False) -> Path:
+    """An MP4 (imageio with the imageio-ffmpeg wheel), or a GIF beside it where MP4 cannot be written
+    (or where `gif` asks for one: small previews)."""
     import imageio.v2 as imageio
 
     path.parent.mkdir(parents=True, exist_ok=True)
+    if gif:
+        imageio.mimwrite(path.with_suffix(".gif"), frames, duration=1000 / fps, loop=0)
+        return path.with_suffix(".gif")
     try:
         # ffmpeg's encoder wants sizes divisible by 16: imageio pads (600x400 -> 608x400).
         imageio.mimwrite(path.with_suffix(".mp4"), frames, fps=fps, macro_block_size=16)
@@ -36,9 +40,11 @@ def write_video(path: Path, frames: list[np.ndarray], fps: int) -> Path:
 
 @torch.no_grad()
 def record_episodes(env_cfg: DictConfig, policy, path: Path, *, episodes: int, seed: int,
-                    policy_transforms=None, fps: int = 30) -> dict:
+                    policy_transforms=None, fps: int = 30, frame_step: int = 1, downscale: int = 1,
+                    gif: bool = False) -> dict:
     """Renders `episodes` deterministic episodes of `policy` (or a uniform random one for
-    policy=None) on the unshaped env into one video; returns its path, frame count and returns."""
+    policy=None) on the unshaped env into one video; returns its path, frame count and returns.
+    `frame_step` keeps every n-th frame and `downscale` every n-th pixel (small previews)."""
     env = make_env(env_cfg, train=False, seed=seed, num_envs=1, render_mode="rgb_array",
                    policy_transforms=policy_transforms)
     env.append_transform(PixelRenderTransform(out_keys=["pixels"]))
@@ -50,5 +56,6 @@ def record_episodes(env_cfg: DictConfig, policy, path: Path, *, episodes: int, s
             frames += [rollout["pixels"][0].numpy(), *rollout["next", "pixels"].numpy()]
             returns.append(rollout["next", "reward"].sum().item())
     env.close()
-    written = write_video(path, frames, fps)
+    frames = [f[::downscale, ::downscale] for f in frames[::frame_step]]
+    written = write_video(path, frames, fps, gif=gif)
     return {"path": str(written), "frames": len(frames), "returns": returns}

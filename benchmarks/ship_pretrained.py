@@ -1,0 +1,58 @@
+"""Ship a benchmark run's agent as a pretrained agent (`python src/evaluate.py pretrained=NAME`).
+
+Copies the run's best-evaluated policy and its resolved config into src/rlpipe/pretrained/NAME/,
+with the run's summary beside them, evaluates the shipped agent on 100 episodes (eval.json), and
+writes a small preview GIF of one episode to docs/media/NAME.gif for the README.
+
+    python benchmarks/ship_pretrained.py dqn_mountaincar outputs/benchmarks/dqn_mountaincar/defaults/seed_0
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+import sys
+from pathlib import Path
+
+from hydra import compose, initialize_config_dir
+from omegaconf import OmegaConf
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "src"))
+from evaluate import evaluate  # noqa: E402
+from rlpipe.saved_agents import PRETRAINED_DIR, load_agent  # noqa: E402
+from rlpipe.video import record_episodes  # noqa: E402
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("name")
+    parser.add_argument("run", type=Path)
+    parser.add_argument("--episodes", type=int, default=100)
+    args = parser.parse_args()
+    dest = PRETRAINED_DIR / args.name
+    dest.mkdir(parents=True, exist_ok=True)
+    shutil.copyfile(args.run / "best_policy.pt", dest / "policy.pt")
+    shutil.copyfile(args.run / "summary.json", dest / "training_summary.json")
+    cfg = OmegaConf.load(args.run / "config.yaml")
+    if "success" not in cfg.env:  # runs from before env.success existed: the env group's value
+        groups = [OmegaConf.load(p) for p in sorted((ROOT / "conf" / "env").glob("*.yaml"))]
+        cfg.env.success = next(g.success for g in groups if g.name == cfg.env.name
+                               and g.get("kwargs") == cfg.env.get("kwargs"))
+    (dest / "config.yaml").write_text(OmegaConf.to_yaml(cfg))
+    load_agent(pretrained=args.name)  # refuses anything that would not load for users
+    with initialize_config_dir(config_dir=str(ROOT / "conf"), version_base="1.3"):
+        report = evaluate(compose("evaluate", overrides=[f"pretrained={args.name}", f"episodes={args.episodes}",
+                                                         f"out={dest}"]))
+    Path(report["path"]).rename(dest / "eval.json")
+    saved = load_agent(pretrained=args.name)
+    preview = record_episodes(saved.cfg.env, saved.agent.policy, ROOT / "docs" / "media" / args.name, episodes=1,
+                              seed=saved.cfg.seed + 2, policy_transforms=saved.agent.env_transforms, fps=20,
+                              frame_step=3, downscale=3, gif=True)
+    print(json.dumps({"name": args.name, "mean": report["mean"], "std": report["std"],
+                      "success_rate": report["success_rate"], "preview": preview}, indent=1))
+
+
+if __name__ == "__main__":
+    main()
