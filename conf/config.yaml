@@ -10,6 +10,7 @@ defaults:
   - experiment: null   # named, exact recipes (e.g. mountaincar_dqn_tutorial); they override tuned/
 
 seed: 0
+resume: null           # a run directory: continue it from its latest checkpoint (with its own config)
 
 trainer:               # rlpipe/trainer.py
   iterations: 150000   # each: one collector batch (algo.frames_per_batch) + algo.updates_per_batch updates
@@ -27,6 +28,9 @@ trainer:               # rlpipe/trainer.py
   video_every: null    # iterations between filmed evaluation episodes (<run>/videos/); null: none
 
 hydra:
+  callbacks:
+    output_dir_check:   # an unwritable output directory is one line, not a traceback
+      _target_: rlpipe.hydra_callbacks.OutputDirCheck
   run:
     dir: outputs/${now:%Y-%m-%d}/${now:%H-%M-%S}
   sweep:

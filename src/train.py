@@ -1,4 +1,7 @@
-"""Train an agent: `python src/train.py algo=dqn env=mountaincar` (see README and conf/)."""
+"""Train an agent: `python src/train.py algo=dqn env=mountaincar` (see README and conf/).
+
+`python src/train.py resume=<run dir>` continues that run, in its directory, from its latest checkpoint.
+"""
 
 from __future__ import annotations
 
@@ -7,25 +10,45 @@ from pathlib import Path
 
 import hydra
 from hydra.core.hydra_config import HydraConfig
-from omegaconf import DictConfig
+from omegaconf import DictConfig, OmegaConf
 
-from rlpipe.agent import ConfigError, TrainingDiverged
+from rlpipe.agent import ConfigError, TrainingDiverged, TrainingInterrupted
 from rlpipe.trainer import train
+
+
+def run_config(cfg: DictConfig) -> tuple[DictConfig, Path, bool]:
+    """(config, run dir, resuming?): a resumed run keeps its own saved config and directory."""
+    if cfg.get("resume") is None:
+        return cfg, Path(HydraConfig.get().runtime.output_dir), False
+    run_dir = Path(cfg.resume)
+    if not (run_dir / "config.yaml").is_file():
+        raise ConfigError(f"resume={run_dir} is not a run directory: it has no config.yaml")
+    ignored = [o for o in HydraConfig.get().overrides.task if not o.startswith("resume=")]
+    if ignored:
+        print(f"resuming with the run's saved config; ignoring {' '.join(ignored)}", file=sys.stderr)
+    return OmegaConf.load(run_dir / "config.yaml"), run_dir, True
 
 
 @hydra.main(version_base="1.3", config_path="../conf", config_name="config")
 def main(cfg: DictConfig) -> float:
     try:
-        summary = train(cfg, Path(HydraConfig.get().runtime.output_dir))
+        cfg, run_dir, resume = run_config(cfg)
+        summary = train(cfg, run_dir, resume=resume)
     except ConfigError as err:
         print(f"config error: {err}", file=sys.stderr)
         sys.exit(2)
     except TrainingDiverged as err:
         print(f"training diverged: {err}", file=sys.stderr)
         sys.exit(3)
+    except TrainingInterrupted as err:  # SIGINT / SIGTERM: saved, a clean stop
+        print(str(err), file=sys.stderr)
+        sys.exit(0)
+    except OSError as err:  # e.g. a full disk while saving: the message names the last good checkpoint
+        print(f"error: {err}", file=sys.stderr)
+        sys.exit(1)
     print(f"final greedy return over {summary['final_eval_episodes']} episodes: "
           f"{summary['final_return_mean']:.1f} +- {summary['final_return_std']:.1f} "
-          f"({summary['iterations_per_s']:.0f} it/s); run dir: {HydraConfig.get().runtime.output_dir}")
+          f"({summary['iterations_per_s']:.0f} it/s); run dir: {run_dir}")
     return summary["final_return_mean"]  # the objective Hydra sweepers optimise
 
 

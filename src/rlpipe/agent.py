@@ -26,6 +26,10 @@ class TrainingDiverged(RuntimeError):
     """A non-finite loss or parameter; the message names the iteration and the value."""
 
 
+class TrainingInterrupted(RuntimeError):
+    """SIGINT or SIGTERM: a checkpoint was saved; the message says how to resume."""
+
+
 @dataclass
 class Agent:
     policy: TensorDictModuleBase  # deterministic: evaluation and deployment
@@ -47,11 +51,16 @@ class Agent:
     compilable: bool = True  # False where torch.compile would recompile the update on every batch
 
     def state_dict(self) -> dict[str, Any]:
+        """Everything training changes: networks (target networks included), exploration counters,
+        optimizer, schedules, the replay buffer's contents and write position, the target updater's
+        step count (TorchRL's `HardUpdate` keeps it as a plain attribute, outside any state dict)."""
         return {
             "loss": self.loss.state_dict(),
             "collect_policy": self.collect_policy.state_dict(),
             "optimizer": self.optimizer.state_dict(),
             "schedules": [s.state_dict() for s in self.schedules],
+            "replay_buffer": self.replay_buffer.state_dict() if self.replay_buffer is not None else None,
+            "target_updater_counter": getattr(self.target_updater, "counter", None),
         }
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
@@ -60,3 +69,7 @@ class Agent:
         self.optimizer.load_state_dict(state["optimizer"])
         for schedule, schedule_state in zip(self.schedules, state["schedules"], strict=True):
             schedule.load_state_dict(schedule_state)
+        if self.replay_buffer is not None and state.get("replay_buffer") is not None:
+            self.replay_buffer.load_state_dict(state["replay_buffer"])
+        if state.get("target_updater_counter") is not None:
+            self.target_updater.counter = state["target_updater_counter"]

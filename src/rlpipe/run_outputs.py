@@ -65,9 +65,19 @@ class MetricsLog:
     TorchRL's own `CSVLogger` writes one file per scalar; a single table is easier to read and plot.
     """
 
-    def __init__(self, path: Path, logger=None):
+    def __init__(self, path: Path, logger=None, keep_until_iteration: int | None = None):
         self.path = path
         self.logger = logger
+        if keep_until_iteration is not None and path.exists():  # a resumed run: drop rows it will log again
+            with open(path, newline="") as f:
+                kept = [row for row in csv.DictReader(f) if int(row["iteration"]) <= keep_until_iteration]
+
+            def rewrite(f):
+                writer = csv.DictWriter(f, fieldnames=METRIC_COLUMNS, extrasaction="ignore")
+                writer.writeheader()
+                writer.writerows(kept)
+
+            atomic_write(path, rewrite, mode="w")
         new = not path.exists()
         self._file = open(path, "a", newline="")
         self._writer = csv.DictWriter(self._file, fieldnames=METRIC_COLUMNS, extrasaction="ignore")

@@ -5,6 +5,8 @@ schedules -> evaluation / logging / checkpoints. It knows no algorithm by name; 
 from __future__ import annotations
 
 import random
+import signal
+import sys
 import time
 from functools import partial
 from pathlib import Path
@@ -16,11 +18,19 @@ from hydra.utils import get_method, instantiate
 from omegaconf import DictConfig, OmegaConf
 from tqdm import tqdm
 
-from rlpipe.agent import Agent, TrainingDiverged
+from rlpipe.agent import Agent, ConfigError, TrainingDiverged, TrainingInterrupted
 from rlpipe.config import check_config
 from rlpipe.envs import make_env
 from rlpipe.evaluation import episode_returns, random_policy
-from rlpipe.run_outputs import MetricsLog, plot_curve, save_checkpoint, versions, write_json
+from rlpipe.run_outputs import (
+    MetricsLog,
+    atomic_write,
+    load_checkpoint,
+    plot_curve,
+    save_checkpoint,
+    versions,
+    write_json,
+)
 from rlpipe.video import record_episodes
 
 
@@ -54,19 +64,72 @@ def seed_everything(seed: int) -> None:
     torch.manual_seed(seed)
 
 
-def train(cfg: DictConfig, run_dir: Path) -> dict:
+def rng_state() -> dict:
+    """torch, numpy and Python RNG states as tensors and plain values (loadable with weights_only)."""
+    _, key, pos, has_gauss, cached = np.random.get_state()
+    return {"torch": torch.get_rng_state(), "python": random.getstate(),
+            "numpy": {"key": torch.from_numpy(key.astype(np.int64)), "pos": pos, "has_gauss": has_gauss,
+                      "cached": cached}}
+
+
+def set_rng_state(state: dict) -> None:
+    torch.set_rng_state(state["torch"])
+    random.setstate(state["python"])
+    n = state["numpy"]
+    np.random.set_state(("MT19937", n["key"].numpy().astype(np.uint32), n["pos"], n["has_gauss"], n["cached"]))
+
+
+class StopRequest:
+    """SIGINT / SIGTERM handler for the training loop: the signal only sets a flag, and the loop
+    saves a checkpoint and stops at the end of the iteration in progress (never mid-update)."""
+
+    def __init__(self):
+        self.signal: str | None = None
+
+    def __enter__(self):
+        self._previous = {s: signal.signal(s, self._handle) for s in (signal.SIGINT, signal.SIGTERM)}
+        return self
+
+    def _handle(self, signum, frame):
+        if self.signal is not None:  # a second Ctrl-C: stop now, the last checkpoint stays intact
+            raise KeyboardInterrupt
+        self.signal = signal.Signals(signum).name
+        print(f"\n{self.signal}: saving a checkpoint at the end of this iteration...", file=sys.stderr, flush=True)
+
+    def __exit__(self, *exc):
+        for s, handler in self._previous.items():
+            signal.signal(s, handler)
+
+
+def train(cfg: DictConfig, run_dir: Path, resume: bool = False) -> dict:
+    """Trains `cfg` in `run_dir`; `resume=True` continues the run there from its latest checkpoint."""
     check_config(cfg)
-    run_dir.mkdir(parents=True, exist_ok=True)
+    ckpt_dir = run_dir / "checkpoints"
+    resumed = None
+    if resume:
+        latest = last_checkpoint(ckpt_dir)
+        if latest is None:
+            raise ConfigError(f"resume={run_dir}: there is no checkpoint to resume from in {ckpt_dir}")
+        resumed = load_checkpoint(latest)
+        print(f"resuming {run_dir} from {latest.name} (iteration {resumed['iteration']})", file=sys.stderr)
+    try:
+        run_dir.mkdir(parents=True, exist_ok=True)
+        if not resume:
+            atomic_write(run_dir / "config.yaml", lambda f: f.write(OmegaConf.to_yaml(cfg, resolve=True)), mode="w")
+    except OSError as err:
+        raise ConfigError(f"cannot write to the run directory {run_dir}: {err.strerror}") from None
     t = SimpleNamespace(**OmegaConf.to_container(cfg.trainer))  # plain attributes: read every iteration
     torch.set_num_threads(t.torch_threads)
     seed_everything(cfg.seed)
-    (run_dir / "config.yaml").write_text(OmegaConf.to_yaml(cfg, resolve=True))
 
     spec_env = make_env(cfg.env, train=True, seed=cfg.seed)  # what the agent's networks are shaped by
     eval_env = make_env(cfg.env, train=False, seed=cfg.seed + 1, num_envs=t.eval_episodes)
     make_agent = get_method(cfg.algo.builder)
     agent: Agent = make_agent(cfg.algo, spec_env, total_updates=t.iterations * cfg.algo.updates_per_batch)
     spec_env.close()
+    if resumed is not None:
+        agent.load_state_dict(resumed["agent"])
+    done_frames = resumed["frames"] if resumed is not None else 0
     if agent.env_transforms is not None:  # built before the agent: building it later shifts the seeds' streams
         for transform in agent.env_transforms():
             eval_env.append_transform(transform)
@@ -76,15 +139,16 @@ def train(cfg: DictConfig, run_dir: Path) -> dict:
     frames_per_batch = agent.frames_per_batch * num_workers
     collector = instantiate(
         cfg.collector, create_env_fn=env_factory, policy=agent.collect_policy, frames_per_batch=frames_per_batch,
-        total_frames=agent.init_random_frames + t.iterations * frames_per_batch,
-        init_random_frames=agent.init_random_frames, postproc=agent.postproc,
+        total_frames=agent.init_random_frames + t.iterations * frames_per_batch - done_frames,
+        init_random_frames=max(0, agent.init_random_frames - done_frames), postproc=agent.postproc,
     )
     if num_workers > 1:  # every worker was built with cfg.seed: give each its own, consecutive seeds
         collector.set_seed(cfg.seed)
     update = make_update(agent, t.compile and agent.compilable)
     logger = instantiate(cfg.logger.backend, log_dir=str(run_dir)) if cfg.logger.backend else None
-    metrics = MetricsLog(run_dir / "metrics.csv", logger)
-    ckpt_dir = run_dir / "checkpoints"
+    # Resumed: rows logged after the checkpoint are dropped, as those iterations run again.
+    metrics = MetricsLog(run_dir / "metrics.csv", logger,
+                         keep_until_iteration=resumed["iteration"] if resumed is not None else None)
 
     best = {"eval_return_mean": -float("inf"), "iteration": None, "policy": None}
 
@@ -97,66 +161,88 @@ def train(cfg: DictConfig, run_dir: Path) -> dict:
         return mean, returns.std().item()
 
     def checkpoint(iteration: int, frames: int) -> None:
+        """Everything a resumed run needs; written atomically, the oldest beyond keep_checkpoints removed."""
         state = {"agent": agent.state_dict(), "iteration": iteration, "frames": frames,
-                 "algo": cfg.algo.name, "env": cfg.env.name, "config": OmegaConf.to_container(cfg, resolve=True)}
-        save_checkpoint(ckpt_dir / f"iter_{iteration:08d}.pt", state)
+                 "algo": cfg.algo.name, "env": cfg.env.name, "config": OmegaConf.to_container(cfg, resolve=True),
+                 "rng": rng_state(), "best": best, "last_eval": [eval_mean, eval_std],
+                 "random_return": random_return, "wall_time_s": time.perf_counter() - start}
+        try:
+            save_checkpoint(ckpt_dir / f"iter_{iteration:08d}.pt", state)
+        except OSError as err:  # full disk, lost permissions: the previous checkpoints are untouched
+            raise OSError(f"could not save the checkpoint at iteration {iteration} in {ckpt_dir} ({err.strerror}); "
+                          f"the last good one is {last_checkpoint(ckpt_dir)}") from err
         for old in sorted(ckpt_dir.glob("iter_*.pt"))[: -t.keep_checkpoints]:
             old.unlink()
 
-    random_return = episode_returns(eval_env, random_policy(eval_env), cfg.env.max_episode_steps).mean().item()
-    eval_mean, eval_std = evaluate(0)
-    start = last_time = time.perf_counter()
-    metrics.log({"iteration": 0, "frames": 0, "eval_return_mean": eval_mean, "eval_return_std": eval_std,
-                 "wall_time_s": 0.0, **agent.metrics()})
-
-    iteration = frames = last_iteration = 0
+    if resumed is None:
+        random_return = episode_returns(eval_env, random_policy(eval_env), cfg.env.max_episode_steps).mean().item()
+        eval_mean, eval_std = evaluate(0)
+        start = time.perf_counter()
+        metrics.log({"iteration": 0, "frames": 0, "eval_return_mean": eval_mean, "eval_return_std": eval_std,
+                     "wall_time_s": 0.0, **agent.metrics()})
+        iteration = frames = 0
+    else:
+        random_return, (eval_mean, eval_std) = resumed["random_return"], resumed["last_eval"]
+        best.update(resumed["best"])
+        start = time.perf_counter() - resumed["wall_time_s"]
+        iteration, frames = resumed["iteration"], resumed["frames"]
+        # The envs start new episodes (their simulator state is not saved); everything else continues.
+        set_rng_state(resumed["rng"])
+    last_time, last_iteration = time.perf_counter(), iteration
     loss = torch.tensor(float("nan"))
-    bar = tqdm(total=t.iterations, disable=not t.progress_bar, mininterval=1.0, dynamic_ncols=True)
-    for batch in collector:
-        frames += batch.numel()
-        if agent.replay_buffer is not None:
-            agent.replay_buffer.extend(batch.reshape(-1))
-        if frames <= agent.init_random_frames:  # warm-up: the random policy fills the buffer
-            continue
-        iteration += 1
-        for _ in range(agent.updates_per_batch):
-            loss = update(agent.replay_buffer.sample() if agent.replay_buffer is not None else batch)
-            if not torch.isfinite(loss):  # stop before a poisoned step reaches a checkpoint
-                raise TrainingDiverged(f"iteration {iteration}: the loss is {loss.item()}; the last good checkpoint "
-                                       f"is {last_checkpoint(ckpt_dir)}")
-            if agent.target_updater is not None:
-                agent.target_updater.step()
-            for schedule in agent.schedules:
-                schedule.step()
+    bar = tqdm(total=t.iterations, initial=iteration, disable=not t.progress_bar, mininterval=1.0,
+               dynamic_ncols=True)
+    with StopRequest() as stop:
+        for batch in collector:
+            frames += batch.numel()
+            if agent.replay_buffer is not None:
+                agent.replay_buffer.extend(batch.reshape(-1))
+            if frames <= agent.init_random_frames:  # warm-up: the random policy fills the buffer
+                continue
+            iteration += 1
+            for _ in range(agent.updates_per_batch):
+                loss = update(agent.replay_buffer.sample() if agent.replay_buffer is not None else batch)
+                if not torch.isfinite(loss):  # stop before a poisoned step reaches a checkpoint
+                    raise TrainingDiverged(f"iteration {iteration}: the loss is {loss.item()}; the last good "
+                                           f"checkpoint is {last_checkpoint(ckpt_dir)}")
+                if agent.target_updater is not None:
+                    agent.target_updater.step()
+                for schedule in agent.schedules:
+                    schedule.step()
 
-        evaluated = iteration % t.eval_every == 0
-        if evaluated:
-            eval_mean, eval_std = evaluate(iteration)
-        if evaluated or iteration % t.log_every == 0:
-            bad = [name for name, p in agent.loss.named_parameters() if not torch.isfinite(p).all()]
-            if bad:
-                raise TrainingDiverged(f"iteration {iteration}: non-finite values in {bad[0]}; the last good "
-                                       f"checkpoint is {last_checkpoint(ckpt_dir)}")
-            now = time.perf_counter()
-            rate = (iteration - last_iteration) / (now - last_time)
-            last_iteration, last_time = iteration, now
-            extra = agent.metrics()
-            metrics.log({"iteration": iteration, "frames": frames, "loss": loss.item(),
-                         "eval_return_mean": eval_mean if evaluated else None,
-                         "eval_return_std": eval_std if evaluated else None,
-                         "wall_time_s": now - start, "iterations_per_s": rate, **extra})
-            bar.update(iteration - bar.n)
-            bar.set_postfix(eval_return=f"{eval_mean:.1f}", **{k: f"{v:.3f}" for k, v in extra.items()})
-        if t.video_every and iteration % t.video_every == 0:  # only this env renders: rendering slows stepping
-            record_episodes(cfg.env, agent.policy, run_dir / "videos" / f"iter_{iteration:08d}", episodes=1,
-                            seed=cfg.seed + 3, policy_transforms=agent.env_transforms)
-        if iteration % t.checkpoint_every == 0 and iteration < t.iterations:
-            checkpoint(iteration, frames)
+            evaluated = iteration % t.eval_every == 0
+            if evaluated:
+                eval_mean, eval_std = evaluate(iteration)
+            if evaluated or iteration % t.log_every == 0:
+                bad = [name for name, p in agent.loss.named_parameters() if not torch.isfinite(p).all()]
+                if bad:
+                    raise TrainingDiverged(f"iteration {iteration}: non-finite values in {bad[0]}; the last good "
+                                           f"checkpoint is {last_checkpoint(ckpt_dir)}")
+                now = time.perf_counter()
+                rate = (iteration - last_iteration) / (now - last_time)
+                last_iteration, last_time = iteration, now
+                extra = agent.metrics()
+                metrics.log({"iteration": iteration, "frames": frames, "loss": loss.item(),
+                             "eval_return_mean": eval_mean if evaluated else None,
+                             "eval_return_std": eval_std if evaluated else None,
+                             "wall_time_s": now - start, "iterations_per_s": rate, **extra})
+                bar.update(iteration - bar.n)
+                bar.set_postfix(eval_return=f"{eval_mean:.1f}", **{k: f"{v:.3f}" for k, v in extra.items()})
+            if t.video_every and iteration % t.video_every == 0:  # only this env renders (rendering is slow)
+                record_episodes(cfg.env, agent.policy, run_dir / "videos" / f"iter_{iteration:08d}", episodes=1,
+                                seed=cfg.seed + 3, policy_transforms=agent.env_transforms)
+            if iteration % t.checkpoint_every == 0 and iteration < t.iterations:
+                checkpoint(iteration, frames)
+            if stop.signal is not None:
+                break
     bar.close()
     train_time = time.perf_counter() - start
     collector.shutdown()
     checkpoint(iteration, frames)
     metrics.close()
+    if stop.signal is not None and iteration < t.iterations:
+        raise TrainingInterrupted(f"{stop.signal} at iteration {iteration}: checkpoint saved; resume with\n"
+                                  f"  python src/train.py resume={run_dir}")
 
     # Final evaluation of the last weights and of the best evaluated ones, on the same fresh episodes.
     def final_returns() -> dict[str, float]:

@@ -1,0 +1,154 @@
+"""Crashes and interruptions: signals save and stop cleanly, a killed run resumes, a checkpoint
+restores every part of the training state, and a failed save leaves the previous one intact."""
+
+from __future__ import annotations
+
+import errno
+import json
+import os
+import random
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import torch
+
+from conftest import ROOT, SMALL, compose_config, run_train
+from rlpipe.run_outputs import load_checkpoint, read_metrics
+
+LONG = [*SMALL, "trainer.iterations=4000", "trainer.checkpoint_every=100"]  # long enough to interrupt
+
+
+def _start(run: Path, args=LONG) -> subprocess.Popen:
+    return subprocess.Popen([sys.executable, str(ROOT / "src" / "train.py"), *args, f"hydra.run.dir={run}"],
+                            cwd=run.parent, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            env=dict(os.environ, PYTHONWARNINGS="ignore"))
+
+
+def _wait_for_checkpoint(run: Path, proc: subprocess.Popen, timeout: float = 120) -> None:
+    deadline = time.time() + timeout
+    while not list((run / "checkpoints").glob("iter_*.pt")):
+        assert proc.poll() is None, proc.communicate()[1][-2000:]
+        assert time.time() < deadline, "no checkpoint written"
+        time.sleep(0.2)
+
+
+def _assert_metrics_continuous(run: Path, last_iteration: int) -> None:
+    iterations = [int(r["iteration"]) for r in read_metrics(run / "metrics.csv")]
+    assert iterations == sorted(set(iterations)), "duplicated or out-of-order rows"
+    assert iterations[0] == 0 and iterations[-1] == last_iteration
+    assert all(b - a == 50 for a, b in zip(iterations, iterations[1:], strict=False))  # log_every: none missing
+
+
+def test_sigterm_saves_a_checkpoint_and_exits_cleanly(tmp_path):
+    run = tmp_path / "run"
+    proc = _start(run)
+    _wait_for_checkpoint(run, proc)
+    proc.send_signal(signal.SIGTERM)
+    out, err = proc.communicate(timeout=120)
+    assert proc.returncode == 0, err[-2000:]
+    assert f"resume with\n  python src/train.py resume={run}" in err
+    latest = sorted((run / "checkpoints").glob("iter_*.pt"))[-1]
+    state = load_checkpoint(latest)
+    assert 100 <= state["iteration"] < 4000 and latest.name == f"iter_{state['iteration']:08d}.pt"
+    assert not (run / "summary.json").exists()  # interrupted, not finished
+
+
+def test_killed_run_resumes_to_the_end(tmp_path):
+    run = tmp_path / "run"
+    args = [*SMALL, "trainer.iterations=1500", "trainer.checkpoint_every=100"]
+    proc = _start(run, args)
+    _wait_for_checkpoint(run, proc)
+    time.sleep(random.uniform(0, 2))  # SIGKILL anywhere: mid-step, mid-save, mid-log
+    proc.kill()
+    proc.communicate()
+    assert not (run / "summary.json").exists()
+    result = run_train(["resume=" + str(run)], cwd=tmp_path)
+    assert result.returncode == 0, result.stderr[-3000:]
+    summary = json.loads((run / "summary.json").read_text())
+    assert (summary["iterations"], summary["frames"]) == (1500, 200 + 1500 * 4)
+    _assert_metrics_continuous(run, 1500)
+    assert load_checkpoint(run / "checkpoints" / "iter_00001500.pt")["iteration"] == 1500
+    assert not list(run.glob("**/*.tmp"))
+
+
+def test_checkpoint_restores_every_part_of_the_training_state(tmp_path):
+    from rlpipe.algos.dqn import make_agent
+    from rlpipe.envs import make_env
+    from rlpipe.trainer import rng_state, set_rng_state, train
+
+    cfg = compose_config([*SMALL, "trainer.iterations=250", "algo.target_update.period=30"])
+    train(cfg, tmp_path / "run")
+    state = load_checkpoint(tmp_path / "run" / "checkpoints" / "iter_00000250.pt")
+    fresh = make_agent(cfg.algo, make_env(cfg.env, train=True, seed=5), total_updates=10)
+    fresh.load_state_dict(state["agent"])
+    again = fresh.state_dict()
+
+    def flat(d, prefix=""):
+        out = {}
+        for k, v in (d.items() if isinstance(d, dict) else enumerate(d)):
+            if isinstance(v, dict | list | tuple):
+                out.update(flat(v, f"{prefix}{k}."))
+            else:
+                out[f"{prefix}{k}"] = v
+        return out
+
+    saved, restored = flat(state["agent"]), flat(again)
+    assert saved.keys() == restored.keys()
+    for key, value in saved.items():
+        if isinstance(value, torch.Tensor):
+            assert torch.equal(value, restored[key]), key
+        else:
+            assert value == restored[key], key
+    assert len(fresh.replay_buffer) == 200 + 250 * 4  # every transition, in order, with its write position
+    assert fresh.target_updater.counter == state["agent"]["target_updater_counter"] == 250 % 30
+    steps = dict(fresh.collect_policy.named_buffers())
+    assert any(int(v) == 250 for k, v in steps.items() if k.endswith("steps"))  # the epsilon schedule's position
+    # RNG states round-trip through the weights-only file format.
+    before = rng_state()
+    expected = (torch.rand(3), random.random())
+    set_rng_state(before)
+    assert torch.equal(torch.rand(3), expected[0]) and random.random() == expected[1]
+
+
+def test_failed_save_keeps_the_previous_checkpoint(tmp_path, monkeypatch):
+    import rlpipe.run_outputs as run_outputs
+    from rlpipe.trainer import train
+
+    real_save, calls = torch.save, {"n": 0}
+
+    def full_disk_on_second_save(obj, f):
+        calls["n"] += 1
+        if calls["n"] == 2:
+            f.write(b"partial")
+            raise OSError(errno.ENOSPC, "No space left on device")
+        real_save(obj, f)
+
+    monkeypatch.setattr(run_outputs.torch, "save", full_disk_on_second_save)
+    cfg = compose_config([*SMALL, "trainer.iterations=300", "trainer.checkpoint_every=100"])
+    with pytest.raises(OSError, match=r"could not save the checkpoint at iteration 200 .*No space left on device.*"
+                                      r"the last good one is .*iter_00000100\.pt"):
+        train(cfg, tmp_path / "run")
+    ckpts = sorted((tmp_path / "run" / "checkpoints").iterdir())
+    assert [p.name for p in ckpts] == ["iter_00000100.pt"]  # no partial file left behind
+    monkeypatch.setattr(run_outputs.torch, "save", real_save)
+    assert load_checkpoint(ckpts[0])["iteration"] == 100
+
+
+def test_unwritable_output_dir_is_one_line(tmp_path):
+    (tmp_path / "a_file").write_text("")
+    proc = run_train([*SMALL, f"hydra.run.dir={tmp_path}/a_file/run"], cwd=tmp_path)
+    assert proc.returncode == 1
+    assert proc.stderr.strip().splitlines() == [f"error: cannot write the run directory {tmp_path}/a_file/run: "
+                                                "Not a directory"]
+
+
+def test_resume_without_a_checkpoint_is_one_line(tmp_path):
+    (tmp_path / "run").mkdir()
+    (tmp_path / "run" / "config.yaml").write_text("seed: 0\n")
+    proc = run_train([f"resume={tmp_path}/nothing"], cwd=tmp_path)
+    assert proc.returncode == 2 and proc.stderr.strip().splitlines()[-1] == (
+        f"config error: resume={tmp_path}/nothing is not a run directory: it has no config.yaml")
