@@ -1,6 +1,7 @@
 # Entry config of src/train.py. Groups mirror src/rlpipe: algo/ -> rlpipe/algos/<name>.py,
 # env/ -> rlpipe/envs.py, collector/ -> a TorchRL collector, logger/ -> rlpipe/run_outputs.py.
 defaults:
+  - config_schema      # rlpipe/schema.py: types of every key
   - algo: dqn
   - env: mountaincar
   - collector: sync

@@ -8,6 +8,8 @@ import pytest
 import torch
 from hydra import compose, initialize_config_dir
 
+import rlpipe  # noqa: F401  (registers the config schemas)
+
 ROOT = Path(__file__).resolve().parents[1]
 CONF = ROOT / "conf"
 

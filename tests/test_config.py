@@ -84,8 +84,29 @@ def test_bad_value_stops_the_run_with_one_line_before_training(tmp_path):
     proc = run_train([*SMALL, "algo.lr=-1", f"hydra.run.dir={tmp_path}/run"], cwd=tmp_path)
     assert proc.returncode == 2
     lines = [line for line in proc.stderr.strip().splitlines() if line.strip()]
-    assert lines == ["config error: algo.lr=-1 is out of range: it must be > 0"]
+    assert lines == ["config error: algo.lr=-1.0 is out of range: it must be > 0"]
     assert not (tmp_path / "run" / "metrics.csv").exists()
+
+
+@pytest.mark.parametrize("override, message", [
+    ("trainer.iterations=1.5", "Value '1.5' of type 'float' could not be converted to Integer"),
+    ("algo.lr=fast", "Value 'fast' of type 'str' could not be converted to Float"),
+    ("env.num_envs=two", "Value 'two' of type 'str' could not be converted to Integer"),
+    ("algo.lrr=1e-3", "Key 'lrr' not in 'DQNConfig'"),
+    ("trainer.eval_every=null", "field 'trainer.eval_every' is not Optional"),
+])
+def test_wrong_types_and_unknown_keys_are_rejected_by_the_schema(override, message):
+    from hydra.errors import ConfigCompositionException
+
+    with pytest.raises(ConfigCompositionException) as err:
+        compose_config([override])
+    assert message in str(err.value.__cause__) or message in str(err.value)
+
+
+def test_a_typo_in_a_key_stops_the_run_with_hydras_message(tmp_path):
+    proc = run_train(["algo.gama=0.9", f"hydra.run.dir={tmp_path}/run"], cwd=tmp_path)
+    assert proc.returncode == 1 and "Key 'gama' not in 'DQNConfig'" in proc.stderr
+    assert "Traceback" not in proc.stderr and not (tmp_path / "run" / "metrics.csv").exists()
 
 
 def test_unknown_group_option_lists_what_exists(tmp_path):

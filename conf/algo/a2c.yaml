@@ -1,4 +1,8 @@
 # A2C (rlpipe/algos/a2c.py): on-policy, one update per collected batch of env.num_envs x num_steps frames.
+defaults:
+  - a2c_schema
+  - _self_
+
 name: a2c
 builder: rlpipe.algos.a2c.make_agent
 num_steps: 32           # steps per env copy per update (the report's num_steps)

@@ -1,5 +1,9 @@
 # DQN (rlpipe/algos/dqn.py): generic defaults. With env=mountaincar, conf/tuned/dqn_mountaincar.yaml
 # pins the tutorial's training values instead (README "Why the defaults are the tutorial's training").
+defaults:
+  - dqn_schema
+  - _self_
+
 name: dqn
 builder: rlpipe.algos.dqn.make_agent
 frames_per_batch: 4       # env steps collected per iteration (tutorial: collect_steps_per_iteration)

@@ -1,4 +1,8 @@
 # Gymnasium CartPole-v1 through TorchRL's GymEnv.
+defaults:
+  - env_schema
+  - _self_
+
 name: CartPole-v1
 max_episode_steps: 500
 num_envs: 4

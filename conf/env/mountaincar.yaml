@@ -1,4 +1,8 @@
 # Gymnasium MountainCar-v0 through TorchRL's GymEnv (rlpipe/envs.py).
+defaults:
+  - env_schema
+  - _self_
+
 name: MountainCar-v0
 max_episode_steps: 200        # gym's TimeLimit; evaluation episodes end here too
 num_envs: 4                   # copies stepped per collector call (4 frames in one TorchRL call)

@@ -1,0 +1,139 @@
+"""Typed schemas for the Hydra configs (structured configs): Hydra checks every value's type and
+rejects unknown keys when composing, before anything runs; `config.py` then checks the ranges.
+
+Registered in Hydra's ConfigStore on `import rlpipe`; the YAML files name their schema first in
+their defaults list (`config_schema`, `algo/dqn_schema`, `algo/a2c_schema`, `env/env_schema`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+from hydra.core.config_store import ConfigStore
+from omegaconf import MISSING
+
+
+@dataclass
+class TrainerConfig:
+    iterations: int = 150_000
+    eval_every: int = 1000
+    eval_episodes: int = 10
+    final_eval_episodes: int = 100
+    final_policy: str = "best_eval"
+    log_every: int = 200
+    checkpoint_every: int = 10_000
+    keep_checkpoints: int = 3
+    compile: bool = True
+    torch_threads: int = 1
+    progress_bar: bool = True
+    video_every: int | None = None
+
+
+@dataclass
+class EnvConfig:
+    name: str = MISSING
+    kwargs: dict[str, Any] = field(default_factory=dict)
+    max_episode_steps: int = MISSING
+    num_envs: int = 1
+    truncation_is_terminal: bool = False
+    normalize_observations: bool = False
+    reward_shaping: Any = None  # a Transform to instantiate (`_target_` and its arguments), or null
+    plot_ylim: list[float] | None = None
+    success: Any = None  # terminated | truncated | a minimum return
+
+
+@dataclass
+class TargetUpdateConfig:
+    period: int = 1000
+    tau: float | None = None
+
+
+@dataclass
+class ExplorationConfig:
+    eps_init: float = 1.0
+    eps_end: float = 0.01
+    annealing_steps: int = 25_000
+    base_epsilon: float = 0.0
+
+
+@dataclass
+class QNetworkConfig:
+    num_cells: list[int] = field(default_factory=lambda: [100, 50])
+    init: str = "tf_agents"
+    output_weight_range: float = 0.03
+    output_bias: float = -0.2
+
+
+@dataclass
+class DQNConfig:
+    name: str = "dqn"
+    builder: str = "rlpipe.algos.dqn.make_agent"
+    frames_per_batch: int = 4
+    updates_per_batch: int = 1
+    batch_size: int = 256
+    buffer_size: int = 100_000
+    init_random_frames: int = 10_000
+    lr: float = 5e-4
+    lr_end_factor: float = 1.0
+    gamma: float = 0.99
+    loss_function: str = "l2"
+    double_dqn: bool = False
+    max_grad_norm: float | None = None
+    target_update: TargetUpdateConfig = field(default_factory=TargetUpdateConfig)
+    exploration: ExplorationConfig = field(default_factory=ExplorationConfig)
+    q_network: QNetworkConfig = field(default_factory=QNetworkConfig)
+
+
+@dataclass
+class ActorConfig:
+    network: str = "mlp"
+    num_cells: list[int] = field(default_factory=lambda: [128, 64, 32])
+    distribution: str = "auto"
+    min_scale: float = 1e-4
+    lr: float = 5e-5
+    l2: float = 0.0
+
+
+@dataclass
+class CriticConfig:
+    num_cells: list[int] = field(default_factory=lambda: [128, 64])
+    lr: float = 1e-2
+    l2: float = 0.0
+
+
+@dataclass
+class A2CConfig:
+    name: str = "a2c"
+    builder: str = "rlpipe.algos.a2c.make_agent"
+    num_steps: int = 32
+    updates_per_batch: int = 1
+    gamma: float = 0.99
+    gae_lambda: float = 1.0
+    bootstrap: str = "next_state"
+    entropy_coef: float = 0.01
+    critic_coef: float = 0.5
+    loss_critic_type: str = "l2"
+    lr_end_factor: float = 1.0
+    max_grad_norm: float | None = None
+    actor: ActorConfig = field(default_factory=ActorConfig)
+    critic: CriticConfig = field(default_factory=CriticConfig)
+
+
+@dataclass
+class Config:
+    seed: int = 0
+    resume: str | None = None
+    trainer: TrainerConfig = field(default_factory=TrainerConfig)
+    algo: Any = MISSING
+    env: Any = MISSING
+    collector: Any = MISSING  # TorchRL collector arguments: passed through to it as they are
+    logger: Any = MISSING
+
+
+def register() -> None:
+    cs = ConfigStore.instance()
+    cs.store(name="config_schema", node=Config)
+    cs.store(group="algo", name="dqn_schema", node=DQNConfig)
+    cs.store(group="algo", name="a2c_schema", node=A2CConfig)
+    cs.store(group="env", name="env_schema", node=EnvConfig)
