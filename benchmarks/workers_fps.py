@@ -1,7 +1,7 @@
 """A2C LunarLanderContinuous training frames per second against the number of parallel segments.
 
-For each W in --workers: W worker processes (collector=multisync, one env each) and, for the same
-update maths, one process stepping W env copies (collector=sync, env.num_envs=W). Each run trains
+For each W in --workers: W worker processes (collector.num_workers=W, one env each) and, for the
+same update maths, one process stepping W env copies (collector.num_workers=1 env.num_envs=W). Each run trains
 --frames frames (collection + update, no evaluation inside the loop, eager update) through
 src/train.py; the rate is the run's frames / its training-loop wall time (summary.json), so worker
 start-up is not counted.
@@ -38,17 +38,17 @@ def main() -> None:
     parser.add_argument("--frames", type=int, default=32768)
     parser.add_argument("--num-steps", type=int, default=32)
     args = parser.parse_args()
-    print("| parallel segments W | frames per update | worker processes (multisync), frames/s "
-          "| one process, W env copies (sync), frames/s |")
+    print("| parallel segments W | frames per update | W worker processes, frames/s "
+          "| one process, W env copies, frames/s |")
     print("|---|---|---|---|")
     with tempfile.TemporaryDirectory() as tmp:
         for w in args.workers:
             per_update = w * args.num_steps
             iterations = max(1, args.frames // per_update)
             common = [f"algo.num_steps={args.num_steps}"]
-            multi = fps([*common, "collector=multisync", f"collector.num_workers={w}", "env.num_envs=1"],
+            multi = fps([*common, f"collector.num_workers={w}", "env.num_envs=1"],
                         iterations, Path(tmp) / f"multi{w}")
-            single = fps([*common, "collector=sync", f"env.num_envs={w}"], iterations, Path(tmp) / f"sync{w}")
+            single = fps([*common, "collector.num_workers=1", f"env.num_envs={w}"], iterations, Path(tmp) / f"sync{w}")
             print(f"| {w} | {per_update} | {multi:.0f} | {single:.0f} |", flush=True)
 
 

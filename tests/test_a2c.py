@@ -196,12 +196,12 @@ def test_first_layer_l2_is_keras_l2_on_the_first_weight_only():
 
 
 def test_worker_processes_each_step_their_own_envs_and_train(tmp_path):
-    """collector=multisync: 2 worker processes x 2 env copies x num_steps frames per update, every
+    """collector.num_workers=2: 2 worker processes x 2 env copies x num_steps frames per update, every
     worker seeded apart, and the run completes with its outputs."""
     from conftest import run_train
 
     run = tmp_path / "run"
-    result = run_train(["algo=a2c", "env=cartpole", "collector=multisync", "collector.num_workers=2", "env.num_envs=2",
+    result = run_train(["algo=a2c", "env=cartpole", "collector.num_workers=2", "env.num_envs=2",
                         "algo.num_steps=8", "trainer.iterations=20", "trainer.eval_every=10", "trainer.log_every=10",
                         "trainer.checkpoint_every=10", "trainer.eval_episodes=2", "trainer.final_eval_episodes=2",
                         "trainer.compile=false", "trainer.progress_bar=false", f"hydra.run.dir={run}"], cwd=tmp_path)
@@ -212,12 +212,12 @@ def test_worker_processes_each_step_their_own_envs_and_train(tmp_path):
     assert summary["frames"] == 20 * 2 * 2 * 8
 
 
-def test_multisync_collector_batches_stack_workers_with_distinct_seeds():
+def test_worker_batches_stack_workers_with_distinct_seeds_and_current_weights():
     from functools import partial
 
     from hydra.utils import instantiate
 
-    cfg = compose_config(["algo=a2c", "env=lunarlander_continuous", "env.num_envs=2", "collector=multisync"])
+    cfg = compose_config(["algo=a2c", "env=lunarlander_continuous", "env.num_envs=2", "collector.num_workers=2"])
     agent = make_agent(cfg.algo, make_env(cfg.env, train=True, seed=0), total_updates=10)
     collector = instantiate(cfg.collector, create_env_fn=partial(make_env, cfg.env, train=True, seed=0),
                             policy=agent.collect_policy, frames_per_batch=2 * 2 * 16, total_frames=128)

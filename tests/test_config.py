@@ -14,7 +14,7 @@ from rlpipe.config import check_config
     [], ["algo=dqn", "env=mountaincar"], ["env=cartpole"], ["logger=tensorboard"],
     ["experiment=mountaincar_dqn_tutorial"], ["algo=a2c", "env=cartpole"], ["algo=a2c", "env=lunarlander_continuous"],
     ["algo=a2c", "env=mountaincar"], ["experiment=lunarlander_a2c"], ["experiment=lunarlander_a2c_report"],
-    ["algo=a2c", "collector=multisync"], ["algo=a2c", "env=lunarlander_continuous", "algo.actor.network=gru"],
+    ["algo=a2c", "collector.num_workers=3"], ["algo=a2c", "env=lunarlander_continuous", "algo.actor.network=gru"],
 ])
 def test_every_option_composes_and_passes_the_checks(overrides):
     cfg = compose_config(overrides)
@@ -67,7 +67,7 @@ def test_tutorial_experiment_is_the_tutorial_as_it_ran():
     ("algo=a2c algo.gae_lambda=1.5", "algo.gae_lambda"),
     ("algo=a2c algo.actor.network=transformer", "algo.actor.network"),
     ("algo=a2c algo.entropy_coef=-0.1", "algo.entropy_coef"),
-    ("algo=a2c collector=multisync collector.num_workers=0", "collector.num_workers"),
+    ("algo=a2c collector.num_workers=0", "collector.num_workers"),
 ])
 def test_invalid_values_name_the_key(override, key):
     *context, override = override.split(" ")  # the value under test comes last, after its context

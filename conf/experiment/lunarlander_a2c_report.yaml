@@ -7,8 +7,8 @@ defaults:
 
 env:
   # The report runs one env per Ray worker and leaves the count unnamed; 12 parallel segments here.
-  # One process steps the 12 copies: the same update as 12 worker processes (collector=multisync
-  # collector.num_workers=12 env.num_envs=1), which on this 2-core machine is slower.
+  # One process steps the 12 copies: the same update as 12 worker processes (collector.num_workers=12
+  # env.num_envs=1), which on this 2-core machine is slower.
   num_envs: 12
   reward_shaping: null  # raw rewards (tuned/ scales them for the tuned recipe)
 
