@@ -114,6 +114,37 @@ def test_checkpoint_restores_every_part_of_the_training_state(tmp_path):
     assert torch.equal(torch.rand(3), expected[0]) and random.random() == expected[1]
 
 
+@pytest.mark.parametrize("overrides", [["env.num_envs=1"], ["algo=a2c", "env=cartpole", "trainer.iterations=120",
+                                                                  "env.num_envs=2", "algo.num_steps=8"]])
+def test_resumed_run_ends_exactly_like_an_uninterrupted_one(tmp_path, overrides):
+    """Interrupted after its first checkpoint and resumed, a single-process run ends with the same
+    weights, metrics and eval numbers as the same run without interruption."""
+    from rlpipe.trainer import train
+
+    small = [o for o in SMALL if not o.startswith("algo.")] if "algo=a2c" in overrides else SMALL
+    base = [*small, "trainer.iterations=300", "trainer.checkpoint_every=40", "trainer.eval_every=40",
+            "trainer.log_every=20"]
+    cfg = compose_config([*base, *overrides])
+    whole = train(cfg, tmp_path / "whole")
+    train(cfg, tmp_path / "cut")
+    checkpoints = sorted((tmp_path / "cut" / "checkpoints").glob("iter_*.pt"))
+    for later in checkpoints[1:]:  # as if it had been killed after the first checkpoint it kept
+        later.unlink()
+    (tmp_path / "cut" / "summary.json").unlink()
+    resumed = train(cfg, tmp_path / "cut", resume=True)
+
+    last = f"iter_{cfg.trainer.iterations:08d}.pt"
+    a = load_checkpoint(tmp_path / "whole" / "checkpoints" / last)["agent"]["loss"]
+    b = load_checkpoint(tmp_path / "cut" / "checkpoints" / last)["agent"]["loss"]
+    assert all(torch.equal(a[k], b[k]) for k in a)
+    drop = ("wall_time_s", "iterations_per_s")
+    rows = [[{k: v for k, v in r.items() if k not in drop} for r in read_metrics(tmp_path / d / "metrics.csv")]
+            for d in ("whole", "cut")]
+    assert rows[0] == rows[1]
+    for key in ("last_policy_return", "best_eval_policy_return", "best_eval_iteration", "frames", "iterations"):
+        assert whole[key] == resumed[key], key
+
+
 def test_failed_save_keeps_the_previous_checkpoint(tmp_path, monkeypatch):
     import rlpipe.run_outputs as run_outputs
     from rlpipe.trainer import train

@@ -18,6 +18,7 @@ from hydra.utils import get_method, instantiate
 from omegaconf import DictConfig, OmegaConf
 from tqdm import tqdm
 
+from rlpipe import env_state
 from rlpipe.agent import Agent, ConfigError, TrainingDiverged, TrainingInterrupted
 from rlpipe.config import check_config
 from rlpipe.envs import make_env
@@ -165,7 +166,8 @@ def train(cfg: DictConfig, run_dir: Path, resume: bool = False) -> dict:
         state = {"agent": agent.state_dict(), "iteration": iteration, "frames": frames,
                  "algo": cfg.algo.name, "env": cfg.env.name, "config": OmegaConf.to_container(cfg, resolve=True),
                  "rng": rng_state(), "best": best, "last_eval": [eval_mean, eval_std],
-                 "random_return": random_return, "wall_time_s": time.perf_counter() - start}
+                 "random_return": random_return, "wall_time_s": time.perf_counter() - start,
+                 "envs": env_state.collector_snapshot(collector, eval_env)}  # None: not restorable exactly
         try:
             save_checkpoint(ckpt_dir / f"iter_{iteration:08d}.pt", state)
         except OSError as err:  # full disk, lost permissions: the previous checkpoints are untouched
@@ -186,7 +188,10 @@ def train(cfg: DictConfig, run_dir: Path, resume: bool = False) -> dict:
         best.update(resumed["best"])
         start = time.perf_counter() - resumed["wall_time_s"]
         iteration, frames = resumed["iteration"], resumed["frames"]
-        # The envs start new episodes (their simulator state is not saved); everything else continues.
+        if resumed.get("envs") is not None:  # classic-control envs continue their episodes exactly
+            env_state.collector_restore(collector, eval_env, resumed["envs"])
+        else:
+            print("resume: these envs start new episodes (their simulator state cannot be saved)", file=sys.stderr)
         set_rng_state(resumed["rng"])
     last_time, last_iteration = time.perf_counter(), iteration
     loss = torch.tensor(float("nan"))

@@ -1,0 +1,75 @@
+"""Exact resume for environments whose simulator state is plain numbers (Gymnasium's classic
+control: MountainCar, CartPole keep it in `unwrapped.state`).
+
+Gymnasium has no API to save an env mid-episode, so this reads the few attributes those envs keep:
+the state vector, the RNG (`np_random`), the time-limit and order-enforcing counters, and the
+in-process collector's carried tensordict. Envs without a plain `state` (Box2D's LunarLander) and
+worker-process collectors are not covered: on resume they start new episodes.
+"""
+
+from __future__ import annotations
+
+import json
+from typing import Any
+
+import numpy as np
+import torch
+from tensordict import TensorDict
+from torchrl.envs import EnvBase
+
+COUNTERS = ("_elapsed_steps", "_has_reset", "steps_beyond_terminated")  # TimeLimit, OrderEnforcing, CartPole
+
+
+def _gym_envs(env: EnvBase) -> list:
+    """The Gymnasium env(s) under a TorchRL env: one, or each copy of a SyncVectorEnv."""
+    gym_env = env.base_env._env
+    return list(gym_env.envs) if hasattr(gym_env, "envs") else [gym_env]
+
+
+def _layers(gym_env) -> list:
+    layers = [gym_env]
+    while hasattr(layers[-1], "env"):
+        layers.append(layers[-1].env)
+    return layers
+
+
+def snapshot(env: EnvBase) -> list[dict[str, Any]] | None:
+    """Each copy's state, RNG and counters, or None where an env keeps no plain state."""
+    copies = []
+    for gym_env in _gym_envs(env):
+        unwrapped = gym_env.unwrapped
+        if getattr(unwrapped, "state", None) is None:
+            return None
+        copies.append({
+            "state": torch.as_tensor(np.asarray(unwrapped.state, dtype=np.float64)),
+            "rng": json.dumps(unwrapped.np_random.bit_generator.state),  # 128-bit ints: kept as text
+            "counters": [{k: getattr(layer, k) for k in COUNTERS if k in vars(layer)} for layer in _layers(gym_env)],
+        })
+    return copies
+
+
+def restore(env: EnvBase, copies: list[dict[str, Any]]) -> None:
+    for gym_env, saved in zip(_gym_envs(env), copies, strict=True):
+        unwrapped = gym_env.unwrapped
+        unwrapped.state = saved["state"].numpy().copy()
+        unwrapped.np_random.bit_generator.state = json.loads(saved["rng"])
+        for layer, counters in zip(_layers(gym_env), saved["counters"], strict=True):
+            for key, value in counters.items():
+                setattr(layer, key, value)
+
+
+def collector_snapshot(collector, eval_env: EnvBase) -> dict[str, Any] | None:
+    """What an in-process collector and the eval env need to continue exactly; None otherwise."""
+    carrier = getattr(collector, "_carrier", None)  # the collector's current step (private in TorchRL)
+    if carrier is None or not hasattr(collector, "env"):
+        return None
+    train, evaluation = snapshot(collector.env), snapshot(eval_env)
+    if train is None or evaluation is None:
+        return None
+    return {"train": train, "eval": evaluation, "carrier": carrier.to_dict(), "batch_size": list(carrier.batch_size)}
+
+
+def collector_restore(collector, eval_env: EnvBase, saved: dict[str, Any]) -> None:
+    restore(collector.env, saved["train"])
+    restore(eval_env, saved["eval"])
+    collector._carrier.update(TensorDict(saved["carrier"], batch_size=saved["batch_size"]))
