@@ -6,16 +6,10 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 out=${1:-outputs/benchmarks/a2c}
-jobs=${JOBS:-2}
-runs=()
 for seed in 0 1 2; do
-  runs+=("lunarlander_a2c $seed experiment=lunarlander_a2c")
-  runs+=("lunarlander_a2c_report $seed experiment=lunarlander_a2c_report")
-  runs+=("cartpole $seed algo=a2c env=cartpole")
-done
-mkdir -p "$out"
-printf '%s\n' "${runs[@]}" | xargs -P "$jobs" -L 1 sh -c \
-  'name=$0 seed=$1; shift; python src/train.py "$@" seed=$seed trainer.progress_bar=false \
-     hydra.run.dir='"$out"'/$name/seed_$seed > '"$out"'/$name.$seed.log 2>&1'
+  echo "lunarlander_a2c $seed experiment=lunarlander_a2c"
+  echo "lunarlander_a2c_report $seed experiment=lunarlander_a2c_report"
+  echo "cartpole $seed algo=a2c env=cartpole"
+done | bash benchmarks/run_parallel.sh "$out"
 python benchmarks/summarize.py --reach 200 "$out"/lunarlander_a2c "$out"/lunarlander_a2c_report
 python benchmarks/summarize.py --reach 475 "$out"/cartpole

@@ -6,13 +6,8 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 out=${1:-outputs/benchmarks/dqn_mountaincar}
-jobs=${JOBS:-2}
-runs=()
 for seed in 0 1 2; do
-  runs+=("tutorial $seed experiment=mountaincar_dqn_tutorial")
-  runs+=("defaults $seed algo=dqn env=mountaincar")
-done
-printf '%s\n' "${runs[@]}" | xargs -P "$jobs" -L 1 sh -c \
-  'name=$0 seed=$1; shift; python src/train.py "$@" seed=$seed trainer.progress_bar=false \
-     hydra.run.dir='"$out"'/$name/seed_$seed > '"$out"'.$name.$seed.log 2>&1'
+  echo "tutorial $seed experiment=mountaincar_dqn_tutorial"
+  echo "defaults $seed algo=dqn env=mountaincar"
+done | bash benchmarks/run_parallel.sh "$out"
 python benchmarks/summarize.py "$out"/tutorial "$out"/defaults

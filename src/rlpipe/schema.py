@@ -66,20 +66,28 @@ class QNetworkConfig:
 
 
 @dataclass
-class DQNConfig:
+class AlgoConfig:
+    """What the trainer reads of every algorithm; each algorithm's schema adds its own keys."""
+
+    name: str = MISSING
+    builder: str = MISSING  # the module function that builds the Agent
+    updates_per_batch: int = 1
+    gamma: float = 0.99
+    lr_end_factor: float = 1.0
+    max_grad_norm: float | None = None
+
+
+@dataclass
+class DQNConfig(AlgoConfig):
     name: str = "dqn"
     builder: str = "rlpipe.algos.dqn.make_agent"
     frames_per_batch: int = 4
-    updates_per_batch: int = 1
     batch_size: int = 256
     buffer_size: int = 100_000
     init_random_frames: int = 10_000
     lr: float = 5e-4
-    lr_end_factor: float = 1.0
-    gamma: float = 0.99
     loss_function: str = "l2"
     double_dqn: bool = False
-    max_grad_norm: float | None = None
     target_update: TargetUpdateConfig = field(default_factory=TargetUpdateConfig)
     exploration: ExplorationConfig = field(default_factory=ExplorationConfig)
     q_network: QNetworkConfig = field(default_factory=QNetworkConfig)
@@ -103,19 +111,15 @@ class CriticConfig:
 
 
 @dataclass
-class A2CConfig:
+class A2CConfig(AlgoConfig):
     name: str = "a2c"
     builder: str = "rlpipe.algos.a2c.make_agent"
     num_steps: int = 32
-    updates_per_batch: int = 1
-    gamma: float = 0.99
     gae_lambda: float = 1.0
     bootstrap: str = "next_state"
     entropy_coef: float = 0.01
     critic_coef: float = 0.5
     loss_critic_type: str = "l2"
-    lr_end_factor: float = 1.0
-    max_grad_norm: float | None = None
     actor: ActorConfig = field(default_factory=ActorConfig)
     critic: CriticConfig = field(default_factory=CriticConfig)
 
