@@ -12,7 +12,7 @@ import hydra
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
-from rlpipe.agent import ConfigError, TrainingDiverged, TrainingInterrupted
+from rlpipe.agent import CollectorFailed, ConfigError, TrainingDiverged, TrainingInterrupted
 from rlpipe.trainer import train
 
 
@@ -40,6 +40,9 @@ def main(cfg: DictConfig) -> float:
     except TrainingDiverged as err:
         print(f"training diverged: {err}", file=sys.stderr)
         sys.exit(3)
+    except CollectorFailed as err:
+        print(f"collector failed: {err}", file=sys.stderr)
+        sys.exit(4)
     except TrainingInterrupted as err:  # SIGINT / SIGTERM: saved, a clean stop
         print(str(err), file=sys.stderr)
         sys.exit(0)

@@ -37,3 +37,24 @@ def run_train(args: list[str], cwd: Path, timeout: int = 300):
 @pytest.fixture(autouse=True)
 def _one_thread():
     torch.set_num_threads(1)
+
+
+class FailingCollector:
+    """The configured collector, failing after two batches like a collector whose worker died."""
+
+    def __init__(self, **kwargs):
+        from rlpipe.collectors import make_collector
+
+        self.inner = make_collector(**kwargs)
+
+    def __iter__(self):
+        for n, batch in enumerate(self.inner):
+            if n == 2:
+                raise RuntimeError("worker 1 died unexpectedly\nsecond line")
+            yield batch
+
+    def set_seed(self, seed):
+        return self.inner.set_seed(seed)
+
+    def shutdown(self):
+        self.inner.shutdown()

@@ -219,9 +219,9 @@ def test_worker_batches_stack_workers_with_distinct_seeds_and_current_weights():
 
     cfg = compose_config(["algo=a2c", "env=lunarlander_continuous", "env.num_envs=2", "collector.num_workers=2"])
     agent = make_agent(cfg.algo, make_env(cfg.env, train=True, seed=0), total_updates=10)
-    collector = instantiate(cfg.collector, create_env_fn=partial(make_env, cfg.env, train=True, seed=0),
-                            policy=agent.collect_policy, frames_per_batch=2 * 2 * 16, total_frames=128)
-    collector.set_seed(0)
+    factories = [partial(make_env, cfg.env, train=True, seed=2 * w) for w in range(2)]  # as the trainer seeds them
+    collector = instantiate(cfg.collector, _convert_="all", create_env_fn=factories, policy=agent.collect_policy,
+                            frames_per_batch=2 * 2 * 16, total_frames=128)
     batches = iter(collector)
     batch = next(batches)
     assert batch.shape == (2, 2, 16)  # [worker, env copy, time]

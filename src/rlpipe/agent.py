@@ -26,6 +26,10 @@ class TrainingDiverged(RuntimeError):
     """A non-finite loss or parameter; the message names the iteration and the value."""
 
 
+class CollectorFailed(RuntimeError):
+    """The collector stopped with an error (e.g. a worker died); the message names the last checkpoint."""
+
+
 class TrainingInterrupted(RuntimeError):
     """SIGINT or SIGTERM: a checkpoint was saved; the message says how to resume."""
 

@@ -15,9 +15,25 @@ from torchrl.collectors import Collector, MultiSyncCollector
 def make_collector(*, num_workers: int = 1, in_process: dict[str, Any], workers: dict[str, Any],
                    **kwargs) -> Collector | MultiSyncCollector:
     """num_workers=1: a `Collector` stepping the env in this process (with `in_process` options).
-    More: a `MultiSyncCollector` of that many processes, each stepping its own env built by
-    `create_env_fn` (a factory) with the trainer's current weights (with `workers` options); one
-    batch stacks every worker's segment."""
+    More: a `MultiSyncCollector` of that many processes, each stepping the env built by its own
+    factory in `create_env_fn` (a list) with the trainer's current weights (with `workers`
+    options); one batch stacks every worker's segment."""
     if num_workers == 1:
         return Collector(**kwargs, **in_process)
     return MultiSyncCollector(num_workers=num_workers, **kwargs, **workers)
+
+
+def make_ray_collector(*, num_workers: int, ray_address: str | None, num_cpus: int | None,
+                       worker_options: dict[str, Any], **kwargs):
+    """`num_workers` Ray actors, each a TorchRL `Collector` stepping its own env copies, through
+    TorchRL's `RayCollector` in sync mode: weights pushed to every worker after each batch, one
+    batch stacks every worker's segment ([worker, env copy, time], as the local collectors).
+    Starts a local Ray with `num_cpus` CPUs, or joins the cluster at `ray_address` ("auto": the
+    running one)."""
+    from torchrl.collectors.distributed import RayCollector
+
+    init = {"address": ray_address} if ray_address else {"num_cpus": num_cpus}
+    collector = RayCollector(sync=True, num_collectors=num_workers, update_after_each_batch=True, ray_init_config=init,
+                             remote_configs={"num_cpus": 1}, collector_kwargs=worker_options, **kwargs)
+    collector.update_policy_weights_(kwargs["policy"])  # registers the trainer's policy as the weights' source
+    return collector

@@ -5,6 +5,8 @@ Each failure is one `ConfigError` line naming the key, its value and what is all
 
 from __future__ import annotations
 
+import importlib.util
+
 from omegaconf import DictConfig, OmegaConf
 
 from rlpipe.agent import ConfigError
@@ -23,6 +25,8 @@ def check_config(cfg: DictConfig) -> None:
         _need(int(t.video_every) >= 1, "trainer.video_every", t.video_every, "an integer >= 1 or null")
     _need(t.final_policy in ("best_eval", "last"), "trainer.final_policy", t.final_policy, "best_eval or last")
     _need(int(env.num_envs) >= 1, "env.num_envs", env.num_envs, "an integer >= 1")
+    if "ray_address" in cfg.collector and importlib.util.find_spec("ray") is None:
+        raise ConfigError('collector=ray needs Ray, an optional extra: pip install -e ".[ray]"')
     if "num_workers" in cfg.collector:
         _need(int(cfg.collector.num_workers) >= 1, "collector.num_workers", cfg.collector.num_workers,
               "an integer >= 1")

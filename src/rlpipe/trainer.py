@@ -19,7 +19,7 @@ from omegaconf import DictConfig, OmegaConf
 from tqdm import tqdm
 
 from rlpipe import env_state
-from rlpipe.agent import Agent, ConfigError, TrainingDiverged, TrainingInterrupted
+from rlpipe.agent import Agent, CollectorFailed, ConfigError, TrainingDiverged, TrainingInterrupted
 from rlpipe.config import check_config
 from rlpipe.envs import make_env
 from rlpipe.evaluation import episode_returns, random_policy
@@ -102,6 +102,23 @@ class StopRequest:
             signal.signal(s, handler)
 
 
+def collector_batches(collector, where):
+    """The collector's batches; a collector that fails (a worker process or Ray actor that died)
+    becomes one `CollectorFailed` naming the iteration and the last good checkpoint."""
+    batches = iter(collector)
+    while True:
+        try:
+            batch = next(batches)
+        except StopIteration:
+            return
+        except Exception as err:
+            iteration, checkpoint = where()
+            reason = str(err).strip().splitlines()[0] if str(err).strip() else ""
+            raise CollectorFailed(f"the collector failed after iteration {iteration} ({type(err).__name__}: "
+                                  f"{reason}); the last good checkpoint is {checkpoint}") from err
+        yield batch
+
+
 def train(cfg: DictConfig, run_dir: Path, resume: bool = False) -> dict:
     """Trains `cfg` in `run_dir`; `resume=True` continues the run there from its latest checkpoint."""
     check_config(cfg)
@@ -134,17 +151,18 @@ def train(cfg: DictConfig, run_dir: Path, resume: bool = False) -> dict:
     if agent.env_transforms is not None:  # built before the agent: building it later shifts the seeds' streams
         for transform in agent.env_transforms():
             eval_env.append_transform(transform)
-    # A factory, not an env: worker processes build their own.
-    env_factory = partial(make_env, cfg.env, train=True, seed=cfg.seed, policy_transforms=agent.env_transforms)
+    # Factories, not envs: worker processes build their own, each worker's copies with their own seeds.
     num_workers = cfg.collector.get("num_workers", 1)
+    env_factories = [partial(make_env, cfg.env, train=True, seed=cfg.seed + w * cfg.env.num_envs,
+                             policy_transforms=agent.env_transforms) for w in range(num_workers)]
     frames_per_batch = agent.frames_per_batch * num_workers
     collector = instantiate(
-        cfg.collector, create_env_fn=env_factory, policy=agent.collect_policy, frames_per_batch=frames_per_batch,
+        cfg.collector, _convert_="all",  # the factories list stays a plain list
+        create_env_fn=env_factories[0] if num_workers == 1 else env_factories,
+        policy=agent.collect_policy, frames_per_batch=frames_per_batch,
         total_frames=agent.init_random_frames + t.iterations * frames_per_batch - done_frames,
         init_random_frames=max(0, agent.init_random_frames - done_frames), postproc=agent.postproc,
     )
-    if num_workers > 1:  # every worker was built with cfg.seed: give each its own, consecutive seeds
-        collector.set_seed(cfg.seed)
     update = make_update(agent, t.compile and agent.compilable)
     logger = instantiate(cfg.logger.backend, log_dir=str(run_dir)) if cfg.logger.backend else None
     # Resumed: rows logged after the checkpoint are dropped, as those iterations run again.
@@ -198,7 +216,8 @@ def train(cfg: DictConfig, run_dir: Path, resume: bool = False) -> dict:
     bar = tqdm(total=t.iterations, initial=iteration, disable=not t.progress_bar, mininterval=1.0,
                dynamic_ncols=True)
     with StopRequest() as stop:
-        for batch in collector:
+        # The lambda reads the iteration at the moment the collector fails, hence the late binding.
+        for batch in collector_batches(collector, lambda: (iteration, last_checkpoint(ckpt_dir))):  # noqa: B023
             frames += batch.numel()
             if agent.replay_buffer is not None:
                 agent.replay_buffer.extend(batch.reshape(-1))

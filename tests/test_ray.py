@@ -1,0 +1,78 @@
+"""Ray workers (collector=ray) and what a failing collector does to a run."""
+
+from __future__ import annotations
+
+import json
+from functools import partial
+
+import pytest
+import torch
+from hydra.utils import instantiate
+
+from conftest import SMALL, compose_config, run_train
+from rlpipe.agent import CollectorFailed, ConfigError
+from rlpipe.config import check_config
+from rlpipe.envs import make_env
+
+RAY = ["collector=ray", "collector.num_workers=2", "collector.num_cpus=2"]
+FEW = ["trainer.eval_every=10", "trainer.log_every=10", "trainer.checkpoint_every=10", "trainer.eval_episodes=2",
+       "trainer.final_eval_episodes=2", "trainer.compile=false", "trainer.progress_bar=false"]
+
+
+def _first_batch(cfg, agent):
+    factories = [partial(make_env, cfg.env, train=True, seed=2 * w) for w in range(2)]  # as the trainer seeds them
+    collector = instantiate(cfg.collector, _convert_="all", create_env_fn=factories, policy=agent.collect_policy,
+                            frames_per_batch=2 * 2 * 16, total_frames=64)
+    batch = next(iter(collector)).clone()
+    collector.shutdown()
+    return batch
+
+
+def test_ray_batches_have_the_structure_of_the_local_collectors():
+    pytest.importorskip("ray")
+    from rlpipe.algos.a2c import make_agent
+
+    cfgs = {name: compose_config(["algo=a2c", "env=lunarlander_continuous", "env.num_envs=2", *extra])
+            for name, extra in (("ray", RAY), ("local", ["collector.num_workers=2"]))}
+    agent = make_agent(cfgs["local"].algo, make_env(cfgs["local"].env, train=True, seed=0), total_updates=10)
+    ray_batch, local_batch = _first_batch(cfgs["ray"], agent), _first_batch(cfgs["local"], agent)
+    assert ray_batch.shape == local_batch.shape == (2, 2, 16)  # [worker, env copy, time]
+    keys = [set(k for k in b.keys(True, True) if (k[0] if isinstance(k, tuple) else k) != "collector")
+            for b in (ray_batch, local_batch)]  # bookkeeping (trajectory ids) aside
+    assert keys[0] == keys[1]
+    first = ray_batch["observation"][:, :, 0].reshape(4, -1)
+    assert len({tuple(o.tolist()) for o in first}) == 4  # every worker and copy seeded apart
+    torch.testing.assert_close(ray_batch["observation"][:, :, 0], local_batch["observation"][:, :, 0])
+
+
+@pytest.mark.parametrize("algo", ["a2c", "dqn"])
+def test_ray_workers_train_a_few_iterations(tmp_path, algo):
+    pytest.importorskip("ray")
+    args = ["algo=a2c", "env=cartpole", "env.num_envs=2", "algo.num_steps=8"] if algo == "a2c" else [*SMALL]
+    result = run_train([*args, *RAY, "trainer.iterations=20", *FEW, f"hydra.run.dir={tmp_path}/run"], cwd=tmp_path)
+    assert result.returncode == 0, result.stderr[-3000:]
+    summary = json.loads((tmp_path / "run" / "summary.json").read_text())
+    per_iteration = 2 * 2 * 8 if algo == "a2c" else 2 * 4  # workers x copies x steps; DQN: workers x 4 frames
+    assert summary["iterations"] == 20 and summary["frames"] >= 20 * per_iteration
+
+
+def test_collector_ray_without_ray_installed_is_one_line(monkeypatch):
+    import importlib.util
+
+    real = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec", lambda name, *a: None if name == "ray" else real(name, *a))
+    with pytest.raises(ConfigError, match=r'collector=ray needs Ray, an optional extra: pip install -e "\.\[ray\]"'):
+        check_config(compose_config(RAY))
+
+
+def test_a_collector_that_fails_stops_the_run_with_the_last_checkpoint(tmp_path):
+    from rlpipe.trainer import train
+
+    cfg = compose_config([*SMALL, "trainer.checkpoint_every=1", "collector._target_=conftest.FailingCollector",
+                          "algo.init_random_frames=0"])
+    with pytest.raises(CollectorFailed, match=r"the collector failed after iteration 2 \(RuntimeError: worker 1 "
+                                              r"died unexpectedly\); the last good checkpoint is .*iter_00000002\.pt"):
+        train(cfg, tmp_path / "run")
+    from rlpipe.run_outputs import load_checkpoint
+
+    assert load_checkpoint(tmp_path / "run" / "checkpoints" / "iter_00000002.pt")["iteration"] == 2
