@@ -7,6 +7,7 @@ src/train.py; the rate is the run's frames / its training-loop wall time (summar
 start-up is not counted.
 
     python benchmarks/workers_fps.py --workers 1 2 4 8 --frames 32768
+    python benchmarks/workers_fps.py --workers 2 4 8 --ray      # and Ray actors, in the same run
 """
 
 from __future__ import annotations
@@ -37,10 +38,12 @@ def main() -> None:
     parser.add_argument("--workers", type=int, nargs="+", default=[1, 2, 4, 8])
     parser.add_argument("--frames", type=int, default=32768)
     parser.add_argument("--num-steps", type=int, default=32)
+    parser.add_argument("--ray", action="store_true", help="also Ray workers (collector=ray, the ray extra)")
     args = parser.parse_args()
+    ray_col = " W Ray workers, frames/s |" if args.ray else ""
     print("| parallel segments W | frames per update | W worker processes, frames/s "
-          "| one process, W env copies, frames/s |")
-    print("|---|---|---|---|")
+          f"| one process, W env copies, frames/s |{ray_col}")
+    print("|---|---|---|---|" + ("---|" if args.ray else ""))
     with tempfile.TemporaryDirectory() as tmp:
         for w in args.workers:
             per_update = w * args.num_steps
@@ -49,7 +52,12 @@ def main() -> None:
             multi = fps([*common, f"collector.num_workers={w}", "env.num_envs=1"],
                         iterations, Path(tmp) / f"multi{w}")
             single = fps([*common, "collector.num_workers=1", f"env.num_envs={w}"], iterations, Path(tmp) / f"sync{w}")
-            print(f"| {w} | {per_update} | {multi:.0f} | {single:.0f} |", flush=True)
+            ray = ""
+            if args.ray:
+                rate = fps([*common, "collector=ray", f"collector.num_workers={w}", "env.num_envs=1"], iterations,
+                           Path(tmp) / f"ray{w}")
+                ray = f" {rate:.0f} |"
+            print(f"| {w} | {per_update} | {multi:.0f} | {single:.0f} |{ray}", flush=True)
 
 
 if __name__ == "__main__":

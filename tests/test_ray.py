@@ -45,14 +45,15 @@ def test_ray_batches_have_the_structure_of_the_local_collectors():
     torch.testing.assert_close(ray_batch["observation"][:, :, 0], local_batch["observation"][:, :, 0])
 
 
-@pytest.mark.parametrize("algo", ["a2c", "dqn"])
-def test_ray_workers_train_a_few_iterations(tmp_path, algo):
+@pytest.mark.parametrize("algo, workers", [("a2c", 2), ("dqn", 3)])  # 3 workers share the 2 CPUs
+def test_ray_workers_train_a_few_iterations(tmp_path, algo, workers):
     pytest.importorskip("ray")
     args = ["algo=a2c", "env=cartpole", "env.num_envs=2", "algo.num_steps=8"] if algo == "a2c" else [*SMALL]
-    result = run_train([*args, *RAY, "trainer.iterations=20", *FEW, f"hydra.run.dir={tmp_path}/run"], cwd=tmp_path)
+    result = run_train([*args, *RAY, f"collector.num_workers={workers}", "trainer.iterations=20", *FEW,
+                        f"hydra.run.dir={tmp_path}/run"], cwd=tmp_path, timeout=240)
     assert result.returncode == 0, result.stderr[-3000:]
     summary = json.loads((tmp_path / "run" / "summary.json").read_text())
-    per_iteration = 2 * 2 * 8 if algo == "a2c" else 2 * 4  # workers x copies x steps; DQN: workers x 4 frames
+    per_iteration = workers * 2 * 8 if algo == "a2c" else workers * 4  # workers x copies x steps; DQN: x 4 frames
     assert summary["iterations"] == 20 and summary["frames"] >= 20 * per_iteration
 
 

@@ -6,6 +6,7 @@ _target_: rlpipe.collectors.make_ray_collector
 num_workers: 2
 ray_address: null   # null: start a local Ray with num_cpus; "auto" or host:port: join a running cluster
 num_cpus: null      # local Ray's CPUs (null: all of this machine's)
+cpus_per_worker: null  # each actor's CPU request (null: 1 on a cluster; locally num_cpus / num_workers, at most 1)
 worker_options:     # passed to each worker's TorchRL Collector
   track_traj_ids: false
   auto_register_policy_transforms: false  # the agent's env_transforms are already in each worker's env

@@ -7,6 +7,7 @@ worker process), so `collector.num_workers=N` needs this small switch to work fr
 
 from __future__ import annotations
 
+import os
 from typing import Any
 
 from torchrl.collectors import Collector, MultiSyncCollector
@@ -24,16 +25,24 @@ def make_collector(*, num_workers: int = 1, in_process: dict[str, Any], workers:
 
 
 def make_ray_collector(*, num_workers: int, ray_address: str | None, num_cpus: int | None,
-                       worker_options: dict[str, Any], **kwargs):
+                       cpus_per_worker: float | None, worker_options: dict[str, Any], **kwargs):
     """`num_workers` Ray actors, each a TorchRL `Collector` stepping its own env copies, through
     TorchRL's `RayCollector` in sync mode: weights pushed to every worker after each batch, one
     batch stacks every worker's segment ([worker, env copy, time], as the local collectors).
-    Starts a local Ray with `num_cpus` CPUs, or joins the cluster at `ray_address` ("auto": the
-    running one)."""
+    Starts a local Ray with `num_cpus` CPUs (default: this machine's), or joins the cluster at
+    `ray_address` ("auto": the running one)."""
     from torchrl.collectors.distributed import RayCollector
 
-    init = {"address": ray_address} if ray_address else {"num_cpus": num_cpus}
+    if ray_address:
+        init = {"address": ray_address}
+        per_worker = cpus_per_worker or 1.0
+    else:
+        cpus = num_cpus or os.cpu_count() or 1
+        init = {"num_cpus": cpus, "include_dashboard": False}  # no web dashboard for a local, one-run Ray
+        # Ray schedules an actor only where its CPU request fits: more workers than CPUs must share
+        # them, or the extra workers wait forever (measured here: 4 workers on 2 CPUs hung).
+        per_worker = cpus_per_worker or min(1.0, cpus / num_workers)
     collector = RayCollector(sync=True, num_collectors=num_workers, update_after_each_batch=True, ray_init_config=init,
-                             remote_configs={"num_cpus": 1}, collector_kwargs=worker_options, **kwargs)
+                             remote_configs={"num_cpus": per_worker}, collector_kwargs=worker_options, **kwargs)
     collector.update_policy_weights_(kwargs["policy"])  # registers the trainer's policy as the weights' source
     return collector
