@@ -156,12 +156,14 @@ def train(cfg: DictConfig, run_dir: Path, resume: bool = False) -> dict:
     env_factories = [partial(make_env, cfg.env, train=True, seed=cfg.seed + w * cfg.env.num_envs,
                              policy_transforms=agent.env_transforms) for w in range(num_workers)]
     frames_per_batch = agent.frames_per_batch * num_workers
+    # Whole batches of random frames, as the collectors round them: iterations count exactly.
+    warmup_frames = -(-agent.init_random_frames // frames_per_batch) * frames_per_batch
     collector = instantiate(
         cfg.collector, _convert_="all",  # the factories list stays a plain list
         create_env_fn=env_factories[0] if num_workers == 1 else env_factories,
         policy=agent.collect_policy, frames_per_batch=frames_per_batch,
-        total_frames=agent.init_random_frames + t.iterations * frames_per_batch - done_frames,
-        init_random_frames=max(0, agent.init_random_frames - done_frames), postproc=agent.postproc,
+        total_frames=warmup_frames + t.iterations * frames_per_batch - done_frames,
+        init_random_frames=max(0, warmup_frames - done_frames), postproc=agent.postproc,
     )
     update = make_update(agent, t.compile and agent.compilable)
     logger = instantiate(cfg.logger.backend, log_dir=str(run_dir)) if cfg.logger.backend else None
@@ -221,7 +223,7 @@ def train(cfg: DictConfig, run_dir: Path, resume: bool = False) -> dict:
             frames += batch.numel()
             if agent.replay_buffer is not None:
                 agent.replay_buffer.extend(batch.reshape(-1))
-            if frames <= agent.init_random_frames:  # warm-up: the random policy fills the buffer
+            if frames <= warmup_frames:  # warm-up: the random policy fills the buffer
                 continue
             iteration += 1
             for _ in range(agent.updates_per_batch):
