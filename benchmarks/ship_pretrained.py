@@ -41,12 +41,11 @@ def main() -> None:
         cfg.env.success = next(g.success for g in groups if g.name == cfg.env.name
                                and g.get("kwargs") == cfg.env.get("kwargs"))
     (dest / "config.yaml").write_text(OmegaConf.to_yaml(cfg))
-    load_agent(pretrained=args.name)  # refuses anything that would not load for users
     with initialize_config_dir(config_dir=str(ROOT / "conf"), version_base="1.3"):
         report = evaluate(compose("evaluate", overrides=[f"pretrained={args.name}", f"episodes={args.episodes}",
                                                          f"out={dest}"]))
     Path(report["path"]).rename(dest / "eval.json")
-    saved = load_agent(pretrained=args.name)
+    saved = load_agent(pretrained=args.name)  # the shipped files, as users load them (evaluate did too)
     preview = record_episodes(saved.cfg.env, saved.agent.policy, ROOT / "docs" / "media" / args.name, episodes=1,
                               seed=saved.cfg.seed + 2, policy_transforms=saved.agent.env_transforms, fps=20,
                               frame_step=3, downscale=3, gif=True)

@@ -41,6 +41,12 @@ def save_checkpoint(path: Path, state: dict[str, Any]) -> None:
     atomic_write(path, lambda f: torch.save(state, f))
 
 
+def last_checkpoint(ckpt_dir: Path) -> Path | None:
+    """The newest `iter_*.pt` in a run's checkpoints directory (names sort by iteration)."""
+    found = sorted(ckpt_dir.glob("iter_*.pt"))
+    return found[-1] if found else None
+
+
 def load_checkpoint(path: Path) -> dict[str, Any]:
     return torch.load(path, weights_only=True)  # never unpickle arbitrary objects
 

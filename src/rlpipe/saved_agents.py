@@ -16,7 +16,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from rlpipe.agent import Agent
 from rlpipe.envs import make_env
-from rlpipe.run_outputs import load_checkpoint
+from rlpipe.run_outputs import last_checkpoint, load_checkpoint
 
 PRETRAINED_DIR = Path(__file__).resolve().parent / "pretrained"
 
@@ -50,10 +50,10 @@ def resolve(run: str | None, pretrained: str | None, checkpoint: str) -> tuple[P
     if not (run_dir / "config.yaml").is_file():
         raise AgentLoadError(f"{run_dir} is not a run directory: it has no config.yaml")
     if checkpoint == "latest":
-        found = sorted((run_dir / "checkpoints").glob("iter_*.pt"))
-        if not found:
+        latest = last_checkpoint(run_dir / "checkpoints")
+        if latest is None:
             raise AgentLoadError(f"{run_dir} has no checkpoint yet (checkpoints/iter_*.pt)")
-        return run_dir, found[-1]
+        return run_dir, latest
     if checkpoint == "best":
         if not (run_dir / "best_policy.pt").is_file():
             raise AgentLoadError(f"{run_dir} has no best_policy.pt (written when training ends): "

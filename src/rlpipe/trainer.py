@@ -26,6 +26,7 @@ from rlpipe.evaluation import episode_returns, random_policy
 from rlpipe.run_outputs import (
     MetricsLog,
     atomic_write,
+    last_checkpoint,
     load_checkpoint,
     plot_curve,
     save_checkpoint,
@@ -52,11 +53,6 @@ def make_update(agent: Agent, compile: bool):
     # Per-call Python overhead in the loss dominates at these network sizes; compiling the whole
     # step roughly halves it here (FACTS.md, benchmarks/throughput.py).
     return torch.compile(update) if compile else update
-
-
-def last_checkpoint(ckpt_dir: Path) -> Path | None:
-    found = sorted(ckpt_dir.glob("iter_*.pt"))
-    return found[-1] if found else None
 
 
 def seed_everything(seed: int) -> None:
