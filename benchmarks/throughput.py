@@ -1,14 +1,17 @@
-"""Trainer iterations/s next to a minimal plain PyTorch + Gymnasium loop of the same maths, measured
-in one process, alternating, so that the machine's noise hits both alike.
+"""Trainer updates/s next to a minimal plain PyTorch + Gymnasium loop of the same maths, measured in
+one process, alternating, so that the machine's noise hits both alike.
 
-    python benchmarks/throughput.py [--iterations 6000] [--repeats 2]
+    python benchmarks/throughput.py [--updates 6000] [--repeats 2]
 
-Both loops: the `algo=dqn env=mountaincar` maths (undiscounted, time-limit ends terminal) on
-MountainCar-v0 with `num_envs` copies x `4 / num_envs` steps per iteration (4 frames; the defaults
-use 1 x 4), an epsilon-greedy 2-100-50-3 Q-network at epsilon 0.01 (the end of the schedule, where
-125k of the 150k iterations run), a 100k FIFO replay, one Adam step on a batch of 256 per iteration, a
-hard target update every 1000 steps. The plain loop is eager, as a reader would write it; the trainer runs with its
-defaults (`trainer.compile=true`) and is timed from its own per-interval rates once compiled.
+Rows: the `algo=dqn env=mountaincar` defaults and `experiment=mountaincar_dqn_tutorial`. Each loop runs
+that config's structure: `env.num_envs` copies x (`algo.frames_per_batch` / copies) steps per batch,
+then `algo.updates_per_batch` Adam steps on minibatches of 256, i.e. 4 frames per update (the
+tutorial's "iteration"); its maths: undiscounted, time-limit ends terminal, an epsilon-greedy
+2-100-50-3 Q-network at epsilon 0.01 (the end of the schedule, where 125k of the 150k updates run),
+a 100k FIFO replay, a hard target update every 1000 steps. The plain loop is eager, as a reader
+would write it, with torch's default Adam, and again with `fused=True` (what the trainer uses); the
+trainer runs with its defaults (`trainer.compile=true`) and is timed from its own per-interval rates
+once compiled. Rates are updates/s: tutorial iterations (4 frames + 1 update) per second.
 """
 
 from __future__ import annotations
@@ -28,7 +31,8 @@ from torch import nn
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 
 
-def plain_loop(iterations: int, num_envs: int, seed: int = 0, warmup: int = 10_000 // 4) -> float:
+def plain_loop(updates: int, num_envs: int, frames_per_batch: int, updates_per_batch: int, fused: bool,
+               seed: int = 0, warmup_frames: int = 10_000) -> float:
     torch.manual_seed(seed)
     rng = np.random.default_rng(seed)
     env = gym.vector.SyncVectorEnv([lambda: gym.make("MountainCar-v0")] * num_envs,
@@ -40,15 +44,16 @@ def plain_loop(iterations: int, num_envs: int, seed: int = 0, warmup: int = 10_0
 
     q, target = net(), net()
     target.load_state_dict(q.state_dict())
-    optimizer = torch.optim.Adam(q.parameters(), lr=5e-4)
-    capacity, batch, gamma, steps_per_iteration = 100_000, 256, 1.0, 4 // num_envs
+    optimizer = torch.optim.Adam(q.parameters(), lr=5e-4, fused=fused)
+    capacity, batch, gamma, steps_per_batch = 100_000, 256, 1.0, frames_per_batch // num_envs
     b_obs, b_next = np.zeros((capacity, 2), np.float32), np.zeros((capacity, 2), np.float32)
     b_act, b_rew, b_term = np.zeros(capacity, np.int64), np.zeros(capacity, np.float32), np.zeros(capacity, np.float32)
     size = pos = 0
+    step = 0
 
-    def iteration(step: int, eps: float, learn: bool) -> None:
+    def collect(eps: float) -> None:
         nonlocal obs, size, pos
-        for _ in range(steps_per_iteration):
+        for _ in range(steps_per_batch):
             with torch.no_grad():
                 action = q(torch.as_tensor(obs)).argmax(-1).numpy()
             explore = rng.random(num_envs) < eps
@@ -64,8 +69,9 @@ def plain_loop(iterations: int, num_envs: int, seed: int = 0, warmup: int = 10_0
             pos = (pos + num_envs) % capacity
             size = min(size + num_envs, capacity)
             obs = nxt
-        if not learn:
-            return
+
+    def learn() -> None:
+        nonlocal step
         i = rng.integers(size, size=batch)
         o, a, r = torch.from_numpy(b_obs[i]), torch.from_numpy(b_act[i]), torch.from_numpy(b_rew[i])
         n, d = torch.from_numpy(b_next[i]), torch.from_numpy(b_term[i])
@@ -75,51 +81,65 @@ def plain_loop(iterations: int, num_envs: int, seed: int = 0, warmup: int = 10_0
         optimizer.zero_grad()
         loss.backward()
         optimizer.step()
+        step += 1
         if step % 1000 == 0:
             target.load_state_dict(q.state_dict())
 
-    for step in range(warmup):
-        iteration(step, 1.0, learn=False)
+    for _ in range(-(-warmup_frames // frames_per_batch)):
+        collect(1.0)
     start = time.perf_counter()
-    for step in range(iterations):
-        iteration(step, 0.01, learn=True)
-    return iterations / (time.perf_counter() - start)
+    for _ in range(updates // updates_per_batch):
+        collect(0.01)
+        for _ in range(updates_per_batch):
+            learn()
+    return updates_per_batch * (updates // updates_per_batch) / (time.perf_counter() - start)
 
 
-def trainer_loop(iterations: int, num_envs: int, compile: bool) -> float:
-    from conftest import compose_config
+SETTINGS = ["trainer.log_every=25", "trainer.checkpoint_every=1000000", "trainer.progress_bar=false",
+            "trainer.final_eval_episodes=1", "trainer.eval_episodes=1", "algo.exploration.eps_init=0.01",
+            "algo.exploration.eps_end=0.01", "algo.exploration.base_epsilon=0"]
+
+
+def trainer_loop(cfg, updates: int) -> float:
     from rlpipe.run_outputs import read_metrics
     from rlpipe.trainer import train
 
-    cfg = compose_config([
-        f"trainer.iterations={iterations}", f"trainer.eval_every={iterations}", "trainer.log_every=250",
-        "trainer.checkpoint_every=1000000", "trainer.progress_bar=false", "trainer.final_eval_episodes=1",
-        "trainer.eval_episodes=1", f"trainer.compile={compile}", f"env.num_envs={num_envs}",
-        "algo.exploration.eps_init=0.01", "algo.exploration.eps_end=0.01", "algo.exploration.base_epsilon=0",
-    ])
+    iterations = updates // cfg.algo.updates_per_batch
+    cfg.trainer.iterations = cfg.trainer.eval_every = iterations
     with tempfile.TemporaryDirectory() as run:
         train(cfg, Path(run))
         rows = read_metrics(Path(run) / "metrics.csv")
-    # Per-interval rates once compiled (after 1000 iterations), without the final, evaluated row.
-    return statistics.median(r["iterations_per_s"] for r in rows[1:-1] if r["iteration"] > 1000)
+    # Per-interval rates once compiled (after a sixth of the run), without the final, evaluated row.
+    rates = [r["iterations_per_s"] for r in rows[1:-1] if r["iteration"] > iterations // 6]
+    return statistics.median(rates) * cfg.algo.updates_per_batch
 
 
 def main() -> None:
+    from conftest import compose_config
+
     parser = argparse.ArgumentParser()
-    parser.add_argument("--iterations", type=int, default=6000)
+    parser.add_argument("--updates", type=int, default=6000)
     parser.add_argument("--repeats", type=int, default=2)
+    parser.add_argument("--also", nargs="*", default=[], metavar="OVERRIDES",
+                        help='more rows, each one quoted string of overrides, e.g. "env.num_envs=32 '
+                             'algo.frames_per_batch=32 algo.updates_per_batch=8 trainer.iterations=18750"')
     args = parser.parse_args()
     torch.set_num_threads(1)
-    print("| num_envs x steps | trainer (compile) | trainer (eager) | plain loop (eager) "
-          "| ratio compile / plain | ratio eager / plain |")
-    print("|---|---|---|---|---|---|")
-    for num_envs in (4, 1):
+    rows = {"defaults (algo=dqn env=mountaincar)": [], "tutorial (experiment=mountaincar_dqn_tutorial)":
+            ["experiment=mountaincar_dqn_tutorial"], **{row: row.split() for row in args.also}}
+    print("| config | copies x steps, updates | trainer (compile) | trainer (eager) | plain loop | "
+          "plain loop, fused Adam | trainer / plain | trainer / plain fused |")
+    print("|---|---|---|---|---|---|---|---|")
+    for name, overrides in rows.items():
+        cfg = compose_config([*overrides, *SETTINGS])
+        n, f, u = cfg.env.num_envs, cfg.algo.frames_per_batch, cfg.algo.updates_per_batch
         for _ in range(args.repeats):
-            plain = plain_loop(args.iterations, num_envs)
-            compiled = trainer_loop(args.iterations, num_envs, compile=True)
-            eager = trainer_loop(args.iterations, num_envs, compile=False)
-            print(f"| {num_envs} x {4 // num_envs} | {compiled:.0f} | {eager:.0f} | {plain:.0f} | "
-                  f"{compiled / plain:.2f} | {eager / plain:.2f} |", flush=True)
+            plain = plain_loop(args.updates, n, f, u, fused=False)
+            plain_fused = plain_loop(args.updates, n, f, u, fused=True)
+            compiled = trainer_loop(compose_config([*overrides, *SETTINGS]), args.updates)
+            eager = trainer_loop(compose_config([*overrides, *SETTINGS, "trainer.compile=false"]), args.updates)
+            print(f"| {name} | {n} x {f // n}, {u} | {compiled:.0f} | {eager:.0f} | {plain:.0f} | {plain_fused:.0f} "
+                  f"| {compiled / plain:.2f} | {compiled / plain_fused:.2f} |", flush=True)
 
 
 if __name__ == "__main__":

@@ -76,7 +76,8 @@ def test_replay_buffer_evicts_oldest_first_at_capacity():
     assert len(rb) == 10
     stored = sorted(rb[:]["observation"][:, 0].long().tolist())
     assert stored == list(range(5, 15))  # 0..4 were written first and overwritten first
-    assert rb.sample()["observation"].shape == (4, 2)
+    # One draw holds all of an iteration's minibatches: 4 updates x batch 4 (the trainer chunks it).
+    assert agent.updates_per_batch == 4 and rb.sample()["observation"].shape == (16, 2)
 
 
 def test_dqn_refuses_continuous_actions():

@@ -114,8 +114,11 @@ def test_checkpoint_restores_every_part_of_the_training_state(tmp_path):
     assert torch.equal(torch.rand(3), expected[0]) and random.random() == expected[1]
 
 
-@pytest.mark.parametrize("overrides", [["env.num_envs=1"], ["algo=a2c", "env=cartpole", "trainer.iterations=120",
-                                                                  "env.num_envs=2", "algo.num_steps=8"]])
+@pytest.mark.parametrize("overrides", [
+    ["env.num_envs=1"],
+    ["env.num_envs=16", "algo.frames_per_batch=16", "algo.updates_per_batch=4", "trainer.iterations=120"],  # defaults
+    ["algo=a2c", "env=cartpole", "trainer.iterations=120", "env.num_envs=2", "algo.num_steps=8"],
+])
 def test_resumed_run_ends_exactly_like_an_uninterrupted_one(tmp_path, overrides):
     """Interrupted after its first checkpoint and resumed, a single-process run ends with the same
     weights, metrics and eval numbers as the same run without interruption."""

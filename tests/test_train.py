@@ -6,6 +6,7 @@ import json
 
 import pytest
 import torch
+from omegaconf import OmegaConf
 
 from conftest import CONF, SMALL, compose_config, run_train
 from rlpipe.run_outputs import METRIC_COLUMNS, load_checkpoint, read_metrics
@@ -152,13 +153,32 @@ def test_a_nan_loss_stops_the_run_and_keeps_the_last_good_checkpoint(tmp_path, m
     assert load_checkpoint(tmp_path / "run" / "checkpoints" / "iter_00000100.pt")["iteration"] == 100
 
 
+def test_defaults_are_the_tutorial_maths_in_fewer_calls():
+    """`algo=dqn env=mountaincar` differs from the tutorial experiment only in how its 150,000 x
+    (4 frames + 1 gradient step) are laid out (16 copies x 1 step + 4 updates per iteration) and in
+    trainer.final_policy: same maths, same frames per update, same budget, same schedules."""
+    def flat(node, prefix=""):
+        if not isinstance(node, dict):
+            return {prefix[:-1]: node}
+        return {k: v for key, value in node.items() for k, v in flat(value, f"{prefix}{key}.").items()}
+
+    a = flat(OmegaConf.to_container(compose_config(["algo=dqn", "env=mountaincar"])))
+    b = flat(OmegaConf.to_container(compose_config(["experiment=mountaincar_dqn_tutorial"])))
+    diff = {k: (a[k], b[k]) for k in a if a[k] != b[k]}
+    assert diff == {
+        "env.num_envs": (16, 1), "algo.frames_per_batch": (16, 4), "algo.updates_per_batch": (4, 1),
+        "trainer.iterations": (37_500, 150_000), "trainer.eval_every": (250, 1000), "trainer.log_every": (50, 200),
+        "trainer.checkpoint_every": (2500, 10_000), "trainer.final_policy": ("best_eval", "last"),
+    }
+    for cfg in (a, b):
+        assert cfg["algo.frames_per_batch"] / cfg["algo.updates_per_batch"] == 4
+        assert cfg["trainer.iterations"] * cfg["algo.updates_per_batch"] == 150_000
+        assert cfg["trainer.eval_every"] * cfg["algo.updates_per_batch"] == 1000
+
+
 def test_final_policy_choice_does_not_change_training(tmp_path):
-    """`algo=dqn env=mountaincar` differs from the tutorial experiment only in trainer.final_policy, so
-    both train identically: the same seed gives the same curve and weights, only the reported agent differs."""
-    a = compose_config(["algo=dqn", "env=mountaincar"])
-    b = compose_config(["experiment=mountaincar_dqn_tutorial"])
-    a.trainer.final_policy = b.trainer.final_policy
-    assert a == b
+    """trainer.final_policy picks the reported agent after training: the same seed gives the same
+    curve and weights either way, only the reported agent differs."""
     strip = lambda rows: [{k: v for k, v in r.items() if k not in ("wall_time_s", "iterations_per_s")} for r in rows]  # noqa: E731
     runs = {}
     for policy in ("best_eval", "last"):

@@ -14,8 +14,14 @@ env:
 
 trainer:
   final_policy: last  # the tutorial reports the return of its last weights
+  iterations: 150000  # num_iterations
+  eval_every: 1000    # eval_interval
+  log_every: 200      # log_interval
+  checkpoint_every: 10000  # not in the tutorial: the trainer's default
 
 algo:
+  frames_per_batch: 4  # collect_steps_per_iteration
+  updates_per_batch: 1
   gamma: 1.0          # DqnAgent is built without `gamma`: TF-Agents' default is 1.0
   double_dqn: false
   lr_end_factor: 1.0  # constant Adam learning rate

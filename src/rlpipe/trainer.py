@@ -40,9 +40,18 @@ def make_update(agent: Agent, compile: bool):
     """One gradient step on a batch; the sum of the loss module's `loss*` terms is minimised."""
     params = list(agent.loss.parameters())
 
-    def update(batch):
+    def total_loss(batch):
         losses = agent.loss(batch)
-        loss = sum(v for k, v in losses.items() if k.startswith("loss"))
+        return sum(v for k, v in losses.items() if k.startswith("loss"))
+
+    # Per-call Python overhead in the loss dominates at these network sizes, so the loss (its forward,
+    # and through AOTAutograd its backward) is compiled. Only the loss: Dynamo will not trace
+    # `Optimizer.zero_grad`, and compiling the whole step split it into three graphs (measured for
+    # the DQN defaults: 1.01 ms per step whole, 0.75 ms loss-only with the algorithms' fused Adam).
+    forward = torch.compile(total_loss) if compile else total_loss
+
+    def update(batch):
+        loss = forward(batch)
         agent.optimizer.zero_grad(set_to_none=True)
         loss.backward()
         if agent.max_grad_norm is not None:
@@ -50,9 +59,7 @@ def make_update(agent: Agent, compile: bool):
         agent.optimizer.step()
         return loss.detach()
 
-    # Per-call Python overhead in the loss dominates at these network sizes; compiling the whole
-    # step roughly halves it here (FACTS.md, benchmarks/throughput.py).
-    return torch.compile(update) if compile else update
+    return update
 
 
 def seed_everything(seed: int) -> None:
@@ -222,8 +229,12 @@ def train(cfg: DictConfig, run_dir: Path, resume: bool = False) -> dict:
             if frames <= warmup_frames:  # warm-up: the random policy fills the buffer
                 continue
             iteration += 1
-            for _ in range(agent.updates_per_batch):
-                loss = update(agent.replay_buffer.sample() if agent.replay_buffer is not None else batch)
+            # Off-policy: one replay draw holds every update's minibatch (the buffer does not change
+            # between them, and each draw costs ~0.15 ms of replay-buffer overhead); on-policy: the batch.
+            minibatches = (agent.replay_buffer.sample().chunk(agent.updates_per_batch)
+                           if agent.replay_buffer is not None else [batch] * agent.updates_per_batch)
+            for minibatch in minibatches:
+                loss = update(minibatch)
                 if not torch.isfinite(loss):  # stop before a poisoned step reaches a checkpoint
                     raise TrainingDiverged(f"iteration {iteration}: the loss is {loss.item()}; the last good "
                                            f"checkpoint is {last_checkpoint(ckpt_dir)}")

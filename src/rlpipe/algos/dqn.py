@@ -53,12 +53,14 @@ def make_agent(cfg: DictConfig, env: EnvBase, total_updates: int) -> Agent:
     else:
         target_updater = SoftUpdate(loss, tau=cfg.target_update.tau)
 
-    optimizer = torch.optim.Adam(loss.parameters(), lr=cfg.lr)
+    optimizer = torch.optim.Adam(loss.parameters(), lr=cfg.lr, fused=True)  # one kernel: ~3x faster step here
     schedules = [exploration]
     if cfg.lr_end_factor != 1.0:  # linear decay of the learning rate over the run
         schedules.append(torch.optim.lr_scheduler.LinearLR(optimizer, 1.0, cfg.lr_end_factor, total_updates))
 
-    replay_buffer = TensorDictReplayBuffer(storage=LazyTensorStorage(cfg.buffer_size), batch_size=cfg.batch_size)
+    # One draw per iteration holds all of its updates' minibatches (the trainer chunks it).
+    replay_buffer = TensorDictReplayBuffer(storage=LazyTensorStorage(cfg.buffer_size),
+                                           batch_size=cfg.batch_size * cfg.updates_per_batch)
 
     def metrics() -> dict[str, float]:
         # Probability that the collector acts uniformly at random (the schedule plus any floor).
