@@ -3,7 +3,8 @@ one process, alternating, so that the machine's noise hits both alike.
 
     python benchmarks/throughput.py [--updates 6000] [--repeats 2]
 
-Rows: the `algo=dqn env=mountaincar` defaults and `experiment=mountaincar_dqn_tutorial`. Each loop runs
+Rows: the `algo=dqn env=mountaincar` defaults (the tutorial's training) and its faster layout
+`experiment=mountaincar_dqn_fast`. Each loop runs
 that config's structure: `env.num_envs` copies x (`algo.frames_per_batch` / copies) steps per batch,
 then `algo.updates_per_batch` Adam steps on minibatches of 256, i.e. 4 frames per update (the
 tutorial's "iteration"); its maths: undiscounted, time-limit ends terminal, an epsilon-greedy
@@ -125,8 +126,8 @@ def main() -> None:
                              'algo.frames_per_batch=32 algo.updates_per_batch=8 trainer.iterations=18750"')
     args = parser.parse_args()
     torch.set_num_threads(1)
-    rows = {"defaults (algo=dqn env=mountaincar)": [], "tutorial (experiment=mountaincar_dqn_tutorial)":
-            ["experiment=mountaincar_dqn_tutorial"], **{row: row.split() for row in args.also}}
+    rows = {"defaults (algo=dqn env=mountaincar)": [], "experiment=mountaincar_dqn_fast":
+            ["experiment=mountaincar_dqn_fast"], **{row: row.split() for row in args.also}}
     print("| config | copies x steps, updates | trainer (compile) | trainer (eager) | plain loop | "
           "plain loop, fused Adam | trainer / plain | trainer / plain fused |")
     print("|---|---|---|---|---|---|---|---|")

@@ -13,10 +13,8 @@ import rlpipe  # noqa: F401  (registers the config schemas)
 ROOT = Path(__file__).resolve().parents[1]
 CONF = ROOT / "conf"
 
-# Small, fast settings for runs inside tests: no compile, few iterations, little evaluation, and the
-# tutorial's layout (1 env x 4 steps + 1 update per iteration; the DQN defaults batch 4 of those).
+# Small, fast settings for runs inside tests: no compile, few iterations, little evaluation.
 SMALL = [
-    "env.num_envs=1", "algo.frames_per_batch=4", "algo.updates_per_batch=1",
     "trainer.iterations=300", "trainer.eval_every=100", "trainer.log_every=50", "trainer.checkpoint_every=200",
     "trainer.eval_episodes=2", "trainer.final_eval_episodes=3", "trainer.compile=false",
     "trainer.progress_bar=false", "algo.init_random_frames=200", "algo.buffer_size=5000",

@@ -69,7 +69,7 @@ def test_tf_agents_q_network_init():
 
 
 def test_replay_buffer_evicts_oldest_first_at_capacity():
-    agent, _ = _agent(["algo.buffer_size=10", "algo.batch_size=4"])
+    agent, _ = _agent(["algo.buffer_size=10", "algo.batch_size=4", "algo.updates_per_batch=4"])
     rb = agent.replay_buffer
     for start in range(0, 15, 5):
         rb.extend(TensorDict({"observation": torch.arange(start, start + 5).float()[:, None].expand(5, 2)}, [5]))

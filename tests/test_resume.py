@@ -116,7 +116,8 @@ def test_checkpoint_restores_every_part_of_the_training_state(tmp_path):
 
 @pytest.mark.parametrize("overrides", [
     ["env.num_envs=1"],
-    ["env.num_envs=16", "algo.frames_per_batch=16", "algo.updates_per_batch=4", "trainer.iterations=120"],  # defaults
+    # experiment=mountaincar_dqn_fast's layout: 16 copies x 1 step, 4 minibatches from one replay draw
+    ["env.num_envs=16", "algo.frames_per_batch=16", "algo.updates_per_batch=4", "trainer.iterations=120"],
     ["algo=a2c", "env=cartpole", "trainer.iterations=120", "env.num_envs=2", "algo.num_steps=8"],
 ])
 def test_resumed_run_ends_exactly_like_an_uninterrupted_one(tmp_path, overrides):

@@ -153,27 +153,29 @@ def test_a_nan_loss_stops_the_run_and_keeps_the_last_good_checkpoint(tmp_path, m
     assert load_checkpoint(tmp_path / "run" / "checkpoints" / "iter_00000100.pt")["iteration"] == 100
 
 
-def test_defaults_are_the_tutorial_maths_in_fewer_calls():
-    """`algo=dqn env=mountaincar` differs from the tutorial experiment only in how its 150,000 x
-    (4 frames + 1 gradient step) are laid out (16 copies x 1 step + 4 updates per iteration) and in
-    trainer.final_policy: same maths, same frames per update, same budget, same schedules."""
+def test_configs_differ_from_the_tutorial_only_where_documented():
+    """`algo=dqn env=mountaincar` trains as the tutorial experiment (they differ in trainer.final_policy,
+    which picks the reported agent after training); `experiment=mountaincar_dqn_fast` lays the same
+    150,000 x (4 frames + 1 gradient step) out as 16 copies x 1 step + 4 updates per iteration."""
     def flat(node, prefix=""):
         if not isinstance(node, dict):
             return {prefix[:-1]: node}
         return {k: v for key, value in node.items() for k, v in flat(value, f"{prefix}{key}.").items()}
 
-    a = flat(OmegaConf.to_container(compose_config(["algo=dqn", "env=mountaincar"])))
-    b = flat(OmegaConf.to_container(compose_config(["experiment=mountaincar_dqn_tutorial"])))
-    diff = {k: (a[k], b[k]) for k in a if a[k] != b[k]}
-    assert diff == {
+    def diff(overrides):
+        tutorial = ["experiment=mountaincar_dqn_tutorial"]
+        a, b = (flat(OmegaConf.to_container(compose_config(o))) for o in (overrides, tutorial))
+        return {k: (a[k], b[k]) for k in a if a[k] != b[k]}
+
+    assert diff(["algo=dqn", "env=mountaincar"]) == {"trainer.final_policy": ("best_eval", "last")}
+    fast = compose_config(["experiment=mountaincar_dqn_fast"])
+    assert diff(["experiment=mountaincar_dqn_fast"]) == {
         "env.num_envs": (16, 1), "algo.frames_per_batch": (16, 4), "algo.updates_per_batch": (4, 1),
         "trainer.iterations": (37_500, 150_000), "trainer.eval_every": (250, 1000), "trainer.log_every": (50, 200),
         "trainer.checkpoint_every": (2500, 10_000), "trainer.final_policy": ("best_eval", "last"),
     }
-    for cfg in (a, b):
-        assert cfg["algo.frames_per_batch"] / cfg["algo.updates_per_batch"] == 4
-        assert cfg["trainer.iterations"] * cfg["algo.updates_per_batch"] == 150_000
-        assert cfg["trainer.eval_every"] * cfg["algo.updates_per_batch"] == 1000
+    assert fast.algo.frames_per_batch / fast.algo.updates_per_batch == 4  # frames per gradient step
+    assert fast.trainer.iterations * fast.algo.updates_per_batch == 150_000
 
 
 def test_final_policy_choice_does_not_change_training(tmp_path):
