@@ -100,7 +100,9 @@ def test_checkpoint_restores_every_part_of_the_training_state(tmp_path):
     assert saved.keys() == restored.keys()
     for key, value in saved.items():
         if isinstance(value, torch.Tensor):
-            assert torch.equal(value, restored[key]), key
+            # Exact, NaN included: the replay storage's unwritten rows are uninitialised memory
+            # (TorchRL allocates it with torch.empty), which may hold NaN bit patterns.
+            torch.testing.assert_close(restored[key], value, rtol=0, atol=0, equal_nan=True, msg=key)
         else:
             assert value == restored[key], key
     assert len(fresh.replay_buffer) == 200 + 250 * 4  # every transition, in order, with its write position
