@@ -26,6 +26,17 @@ def compose_config(overrides: list[str] | None = None):
         return compose("config", overrides=overrides or [])
 
 
+def flatten(tree, prefix: str = "") -> dict:
+    """Nested dicts, lists and tuples as one dict keyed by dotted paths ("algo.lr", "optimizer.state.0.step")."""
+    out = {}
+    for key, value in (tree.items() if isinstance(tree, dict) else enumerate(tree)):
+        if isinstance(value, dict | list | tuple):
+            out.update(flatten(value, f"{prefix}{key}."))
+        else:
+            out[f"{prefix}{key}"] = value
+    return out
+
+
 def run_train(args: list[str], cwd: Path, timeout: int = 300):
     import subprocess
 

@@ -16,7 +16,7 @@ from pathlib import Path
 import pytest
 import torch
 
-from conftest import ROOT, SMALL, compose_config, run_train
+from conftest import ROOT, SMALL, compose_config, flatten, run_train
 from rlpipe.run_outputs import load_checkpoint, read_metrics
 
 LONG = [*SMALL, "trainer.iterations=4000", "trainer.checkpoint_every=100"]  # long enough to interrupt
@@ -87,16 +87,7 @@ def test_checkpoint_restores_every_part_of_the_training_state(tmp_path):
     fresh.load_state_dict(state["agent"])
     again = fresh.state_dict()
 
-    def flat(d, prefix=""):
-        out = {}
-        for k, v in (d.items() if isinstance(d, dict) else enumerate(d)):
-            if isinstance(v, dict | list | tuple):
-                out.update(flat(v, f"{prefix}{k}."))
-            else:
-                out[f"{prefix}{k}"] = v
-        return out
-
-    saved, restored = flat(state["agent"]), flat(again)
+    saved, restored = flatten(state["agent"]), flatten(again)
     assert saved.keys() == restored.keys()
     for key, value in saved.items():
         if isinstance(value, torch.Tensor):

@@ -8,7 +8,7 @@ import pytest
 import torch
 from omegaconf import OmegaConf
 
-from conftest import CONF, SMALL, compose_config, run_train
+from conftest import CONF, SMALL, compose_config, flatten, run_train
 from rlpipe.run_outputs import METRIC_COLUMNS, load_checkpoint, read_metrics
 from rlpipe.trainer import train
 
@@ -157,14 +157,9 @@ def test_configs_differ_from_the_tutorial_only_where_documented():
     """`algo=dqn env=mountaincar` trains as the tutorial experiment (they differ in trainer.final_policy,
     which picks the reported agent after training); `experiment=mountaincar_dqn_fast` lays the same
     150,000 x (4 frames + 1 gradient step) out as 16 copies x 1 step + 4 updates per iteration."""
-    def flat(node, prefix=""):
-        if not isinstance(node, dict):
-            return {prefix[:-1]: node}
-        return {k: v for key, value in node.items() for k, v in flat(value, f"{prefix}{key}.").items()}
-
     def diff(overrides):
         tutorial = ["experiment=mountaincar_dqn_tutorial"]
-        a, b = (flat(OmegaConf.to_container(compose_config(o))) for o in (overrides, tutorial))
+        a, b = (flatten(OmegaConf.to_container(compose_config(o))) for o in (overrides, tutorial))
         return {k: (a[k], b[k]) for k in a if a[k] != b[k]}
 
     assert diff(["algo=dqn", "env=mountaincar"]) == {"trainer.final_policy": ("best_eval", "last")}
