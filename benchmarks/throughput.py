@@ -3,16 +3,17 @@ one process, alternating, so that the machine's noise hits both alike.
 
     python benchmarks/throughput.py [--updates 6000] [--repeats 2]
 
-Rows: the `algo=dqn env=mountaincar` defaults (the tutorial's training) and its faster layout
-`experiment=mountaincar_dqn_fast`. Each loop runs
-that config's structure: `env.num_envs` copies x (`algo.frames_per_batch` / copies) steps per batch,
-then `algo.updates_per_batch` Adam steps on minibatches of 256, i.e. 4 frames per update (the
-tutorial's "iteration"); its maths: undiscounted, time-limit ends terminal, an epsilon-greedy
-2-100-50-3 Q-network at epsilon 0.01 (the end of the schedule, where 125k of the 150k updates run),
-a 100k FIFO replay, a hard target update every 1000 steps. The plain loop is eager, as a reader
-would write it, with torch's default Adam, and again with `fused=True` (what the trainer uses); the
-trainer runs with its defaults (`trainer.compile=true`) and is timed from its own per-interval rates
-once compiled. Rates are updates/s: tutorial iterations (4 frames + 1 update) per second.
+Rows: the `algo=dqn env=mountaincar` defaults (4 env copies x 1 step + 1 update per iteration) and
+`experiment=mountaincar_dqn_tutorial` (1 env x 4 steps + 1 update). Each loop runs that config's
+structure: `env.num_envs` copies x (`algo.frames_per_batch` / copies) steps per batch, then
+`algo.updates_per_batch` Adam steps on minibatches of 256, i.e. 4 frames per update (the
+tutorial's "iteration"); its maths: the shaped reward, undiscounted, time-limit ends terminal, an
+epsilon-greedy 2-100-50-3 Q-network at the end of the schedule (epsilon 0.01 under the 0.1 floor:
+random 10.9% of the time, where 125k of the 150k updates run), a 100k FIFO replay, a hard target
+update every 1000 steps. The plain loop is eager, as a reader would write it (Gymnasium envs in a
+list, numpy replay), with torch's default Adam, and again with `fused=True` (what the trainer uses);
+the trainer runs with its defaults (`trainer.compile=true`) and is timed from its own per-interval
+rates once compiled. Rates are updates/s: tutorial iterations (4 frames + 1 update) per second.
 """
 
 from __future__ import annotations
@@ -32,13 +33,12 @@ from torch import nn
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 
 
-def plain_loop(updates: int, num_envs: int, frames_per_batch: int, updates_per_batch: int, fused: bool,
-               seed: int = 0, warmup_frames: int = 10_000) -> float:
+def plain_loop(updates: int, num_envs: int, frames_per_batch: int, updates_per_batch: int, epsilon: float,
+               fused: bool, seed: int = 0, warmup_frames: int = 10_000) -> float:
     torch.manual_seed(seed)
     rng = np.random.default_rng(seed)
-    env = gym.vector.SyncVectorEnv([lambda: gym.make("MountainCar-v0")] * num_envs,
-                                   autoreset_mode=gym.vector.AutoresetMode.SAME_STEP)
-    obs, _ = env.reset(seed=seed)
+    envs = [gym.make("MountainCar-v0") for _ in range(num_envs)]  # plain envs: cheaper per step than gym.vector
+    obs = np.stack([env.reset(seed=seed + i)[0] for i, env in enumerate(envs)])
 
     def net():
         return nn.Sequential(nn.Linear(2, 100), nn.ReLU(), nn.Linear(100, 50), nn.ReLU(), nn.Linear(50, 3))
@@ -53,23 +53,22 @@ def plain_loop(updates: int, num_envs: int, frames_per_batch: int, updates_per_b
     step = 0
 
     def collect(eps: float) -> None:
-        nonlocal obs, size, pos
+        nonlocal size, pos
         for _ in range(steps_per_batch):
             with torch.no_grad():
                 action = q(torch.as_tensor(obs)).argmax(-1).numpy()
             explore = rng.random(num_envs) < eps
             action = np.where(explore, rng.integers(3, size=num_envs), action)
-            nxt, reward, terminated, truncated, info = env.step(action)
-            final = nxt.copy()
-            if "final_obs" in info:  # SAME_STEP autoreset: nxt holds the reset obs of finished copies
-                for i in np.flatnonzero(info["_final_obs"]):
-                    final[i] = info["final_obs"][i]
             idx = (pos + np.arange(num_envs)) % capacity
-            done = terminated | truncated  # time-limit ends terminal, as in the defaults
-            b_obs[idx], b_next[idx], b_act[idx], b_rew[idx], b_term[idx] = obs, final, action, reward, done
+            for i, env in enumerate(envs):
+                nxt, reward, terminated, truncated, _ = env.step(int(action[i]))
+                reward += 0.1 * (nxt[0] + 1.2) + 0.1 * abs(nxt[1])  # the training env's shaping
+                # time-limit ends terminal, as in the defaults
+                b_obs[idx[i]], b_next[idx[i]], b_act[idx[i]], b_rew[idx[i]] = obs[i], nxt, action[i], reward
+                b_term[idx[i]] = terminated or truncated
+                obs[i] = env.reset()[0] if terminated or truncated else nxt
             pos = (pos + num_envs) % capacity
             size = min(size + num_envs, capacity)
-            obs = nxt
 
     def learn() -> None:
         nonlocal step
@@ -90,7 +89,7 @@ def plain_loop(updates: int, num_envs: int, frames_per_batch: int, updates_per_b
         collect(1.0)
     start = time.perf_counter()
     for _ in range(updates // updates_per_batch):
-        collect(0.01)
+        collect(epsilon)
         for _ in range(updates_per_batch):
             learn()
     return updates_per_batch * (updates // updates_per_batch) / (time.perf_counter() - start)
@@ -98,7 +97,7 @@ def plain_loop(updates: int, num_envs: int, frames_per_batch: int, updates_per_b
 
 SETTINGS = ["trainer.log_every=25", "trainer.checkpoint_every=1000000", "trainer.progress_bar=false",
             "trainer.final_eval_episodes=1", "trainer.eval_episodes=1", "algo.exploration.eps_init=0.01",
-            "algo.exploration.eps_end=0.01", "algo.exploration.base_epsilon=0"]
+            "algo.exploration.eps_end=0.01"]
 
 
 def trainer_loop(cfg, updates: int) -> float:
@@ -126,17 +125,19 @@ def main() -> None:
                              'algo.frames_per_batch=32 algo.updates_per_batch=8 trainer.iterations=18750"')
     args = parser.parse_args()
     torch.set_num_threads(1)
-    rows = {"defaults (algo=dqn env=mountaincar)": [], "experiment=mountaincar_dqn_fast":
-            ["experiment=mountaincar_dqn_fast"], **{row: row.split() for row in args.also}}
+    rows = {"defaults (algo=dqn env=mountaincar)": [], "experiment=mountaincar_dqn_tutorial":
+            ["experiment=mountaincar_dqn_tutorial"], **{row: row.split() for row in args.also}}
     print("| config | copies x steps, updates | trainer (compile) | trainer (eager) | plain loop | "
           "plain loop, fused Adam | trainer / plain | trainer / plain fused |")
     print("|---|---|---|---|---|---|---|---|")
     for name, overrides in rows.items():
         cfg = compose_config([*overrides, *SETTINGS])
         n, f, u = cfg.env.num_envs, cfg.algo.frames_per_batch, cfg.algo.updates_per_batch
+        x = cfg.algo.exploration
+        epsilon = x.eps_end + (1 - x.eps_end) * x.base_epsilon  # the trainer's, with any exploration floor
         for _ in range(args.repeats):
-            plain = plain_loop(args.updates, n, f, u, fused=False)
-            plain_fused = plain_loop(args.updates, n, f, u, fused=True)
+            plain = plain_loop(args.updates, n, f, u, epsilon, fused=False)
+            plain_fused = plain_loop(args.updates, n, f, u, epsilon, fused=True)
             compiled = trainer_loop(compose_config([*overrides, *SETTINGS]), args.updates)
             eager = trainer_loop(compose_config([*overrides, *SETTINGS, "trainer.compile=false"]), args.updates)
             print(f"| {name} | {n} x {f // n}, {u} | {compiled:.0f} | {eager:.0f} | {plain:.0f} | {plain_fused:.0f} "

@@ -109,7 +109,7 @@ def test_checkpoint_restores_every_part_of_the_training_state(tmp_path):
 
 @pytest.mark.parametrize("overrides", [
     ["env.num_envs=1"],
-    # experiment=mountaincar_dqn_fast's layout: 16 copies x 1 step, 4 minibatches from one replay draw
+    # 16 copies x 1 step + 4 updates: 4 minibatches from one replay draw
     ["env.num_envs=16", "algo.frames_per_batch=16", "algo.updates_per_batch=4", "trainer.iterations=120"],
     ["algo=a2c", "env=cartpole", "trainer.iterations=120", "env.num_envs=2", "algo.num_steps=8"],
 ])

@@ -153,24 +153,17 @@ def test_a_nan_loss_stops_the_run_and_keeps_the_last_good_checkpoint(tmp_path, m
     assert load_checkpoint(tmp_path / "run" / "checkpoints" / "iter_00000100.pt")["iteration"] == 100
 
 
-def test_configs_differ_from_the_tutorial_only_where_documented():
-    """`algo=dqn env=mountaincar` trains as the tutorial experiment (they differ in trainer.final_policy,
-    which picks the reported agent after training); `experiment=mountaincar_dqn_fast` lays the same
-    150,000 x (4 frames + 1 gradient step) out as 16 copies x 1 step + 4 updates per iteration."""
-    def diff(overrides):
-        tutorial = ["experiment=mountaincar_dqn_tutorial"]
-        a, b = (flatten(OmegaConf.to_container(compose_config(o))) for o in (overrides, tutorial))
-        return {k: (a[k], b[k]) for k in a if a[k] != b[k]}
-
-    assert diff(["algo=dqn", "env=mountaincar"]) == {"trainer.final_policy": ("best_eval", "last")}
-    fast = compose_config(["experiment=mountaincar_dqn_fast"])
-    assert diff(["experiment=mountaincar_dqn_fast"]) == {
-        "env.num_envs": (16, 1), "algo.frames_per_batch": (16, 4), "algo.updates_per_batch": (4, 1),
-        "trainer.iterations": (37_500, 150_000), "trainer.eval_every": (250, 1000), "trainer.log_every": (50, 200),
-        "trainer.checkpoint_every": (2500, 10_000), "trainer.final_policy": ("best_eval", "last"),
-    }
-    assert fast.algo.frames_per_batch / fast.algo.updates_per_batch == 4  # frames per gradient step
-    assert fast.trainer.iterations * fast.algo.updates_per_batch == 150_000
+def test_defaults_differ_from_the_tutorial_only_where_documented():
+    """`algo=dqn env=mountaincar` trains with the tutorial experiment's values; it steps 4 env copies
+    once per iteration instead of one env 4 times (the same 4 frames and 1 gradient step per
+    iteration) and reports the best-evaluated agent (trainer.final_policy, chosen after training)."""
+    tutorial = compose_config(["experiment=mountaincar_dqn_tutorial"])
+    defaults = compose_config(["algo=dqn", "env=mountaincar"])
+    a, b = (flatten(OmegaConf.to_container(c)) for c in (defaults, tutorial))
+    assert {k: (a[k], b[k]) for k in a if a[k] != b[k]} == {
+        "env.num_envs": (4, 1), "trainer.final_policy": ("best_eval", "last")}
+    for cfg in (defaults, tutorial):
+        assert (cfg.algo.frames_per_batch, cfg.algo.updates_per_batch, cfg.trainer.iterations) == (4, 1, 150_000)
 
 
 def test_final_policy_choice_does_not_change_training(tmp_path):

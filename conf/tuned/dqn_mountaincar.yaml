@@ -1,9 +1,11 @@
 # @package _global_
 # Applied to `algo=dqn env=mountaincar` (the defaults list's `optional tuned: ${algo}_${env}`).
-# The tutorial's training recipe (experiment/mountaincar_dqn_tutorial.yaml, where each value is
-# explained) learned better here than every variant tried (README "Why the defaults are the tutorial's
-# training"), so these defaults train exactly as the tutorial; they differ in `trainer.final_policy`
-# (config.yaml: best_eval), which picks the agent after training and does not change training.
+# The tutorial's training values (experiment/mountaincar_dqn_tutorial.yaml explains each), which
+# learned better here than every variant of them tried (README "Why the defaults differ from the
+# tutorial"). Two differences: each iteration's 4 frames are one step of 4 env copies (env.num_envs: 4
+# from conf/env/mountaincar.yaml) instead of 4 steps of one env, the same frames and updates per
+# iteration in a quarter of the TorchRL calls (about 2x faster here, and it learned as well); and
+# `trainer.final_policy` (config.yaml: best_eval) picks the agent after training.
 algo:
   gamma: 1.0
   double_dqn: false
@@ -11,6 +13,5 @@ algo:
   exploration:
     base_epsilon: 0.1
 env:
-  num_envs: 1
   truncation_is_terminal: true
   normalize_observations: false
