@@ -1,5 +1,5 @@
 # DQN (rlpipe/algos/dqn.py): generic defaults. With env=mountaincar, conf/tuned/dqn_mountaincar.yaml
-# pins the tutorial's training values instead (README "Why the defaults are the tutorial's training").
+# pins the tutorial's training values instead (README "How the defaults differ from the tutorial").
 defaults:
   - dqn_schema
   - _self_
