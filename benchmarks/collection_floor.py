@@ -26,18 +26,16 @@ from tensordict import TensorDict
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests"))
 sys.path.insert(0, str(ROOT / "benchmarks"))
-from throughput import plain_loop  # noqa: E402
+from conftest import compose_config  # noqa: E402
+from throughput import final_epsilon, plain_loop  # noqa: E402
 
-EPSILON = 0.01 + 0.99 * 0.1
 
-
-def hand_collected_loop(updates: int, num_envs: int = 4, capacity: int = 100_000, seed: int = 0) -> float:
-    from conftest import compose_config
+def hand_collected_loop(cfg, updates: int, num_envs: int = 4, capacity: int = 100_000, seed: int = 0) -> float:
     from rlpipe.algos.dqn import make_agent
     from rlpipe.envs import make_env
     from rlpipe.trainer import make_update
 
-    cfg = compose_config(["algo.exploration.eps_init=0.01", "algo.exploration.eps_end=0.01"])
+    epsilon = final_epsilon(cfg)
     agent = make_agent(cfg.algo, make_env(cfg.env, train=True, seed=seed), total_updates=updates)
     q_net = agent.policy.module[0].module  # the MLP inside QValueActor
     update = make_update(agent, compile=True)
@@ -71,7 +69,7 @@ def hand_collected_loop(updates: int, num_envs: int = 4, capacity: int = 100_000
     def iterations(n: int) -> float:
         start = time.perf_counter()
         for _ in range(n):
-            collect(EPSILON)
+            collect(epsilon)
             update(storage.get(torch.randint(size, (256,))))
             agent.target_updater.step()
             for schedule in agent.schedules:
@@ -90,10 +88,13 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=2)
     args = parser.parse_args()
     torch.set_num_threads(1)
+    # The defaults, at the end of the epsilon schedule
+    cfg = compose_config(["algo.exploration.eps_init=0.01", "algo.exploration.eps_end=0.01"])
+    epsilon = final_epsilon(cfg)
     print("| plain loop | TorchRL loss path, hand-written collection | ratio |\n|---|---|---|")
     for _ in range(args.repeats):
-        plain = plain_loop(args.updates, 4, 4, 1, EPSILON, fused=False)
-        probe = hand_collected_loop(args.updates)
+        plain = plain_loop(args.updates, 4, 4, 1, epsilon, fused=False)
+        probe = hand_collected_loop(cfg, args.updates)
         print(f"| {plain:.0f} | {probe:.0f} | {probe / plain:.2f} |", flush=True)
 
 

@@ -95,6 +95,12 @@ def plain_loop(updates: int, num_envs: int, frames_per_batch: int, updates_per_b
     return updates_per_batch * (updates // updates_per_batch) / (time.perf_counter() - start)
 
 
+def final_epsilon(cfg) -> float:
+    """The collector's probability of a random action at the schedule's end, any floor included."""
+    x = cfg.algo.exploration
+    return x.eps_end + (1 - x.eps_end) * x.base_epsilon
+
+
 SETTINGS = ["trainer.log_every=25", "trainer.checkpoint_every=1000000", "trainer.progress_bar=false",
             "trainer.final_eval_episodes=1", "trainer.eval_episodes=1", "algo.exploration.eps_init=0.01",
             "algo.exploration.eps_end=0.01"]
@@ -122,7 +128,7 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=2)
     parser.add_argument("--also", nargs="*", default=[], metavar="OVERRIDES",
                         help='more rows, each one quoted string of overrides, e.g. "env.num_envs=32 '
-                             'algo.frames_per_batch=32 algo.updates_per_batch=8 trainer.iterations=18750"')
+                             'algo.frames_per_batch=32 algo.updates_per_batch=8" (the run length is --updates)')
     args = parser.parse_args()
     torch.set_num_threads(1)
     rows = {"defaults (algo=dqn env=mountaincar)": [], "experiment=mountaincar_dqn_tutorial":
@@ -133,8 +139,7 @@ def main() -> None:
     for name, overrides in rows.items():
         cfg = compose_config([*overrides, *SETTINGS])
         n, f, u = cfg.env.num_envs, cfg.algo.frames_per_batch, cfg.algo.updates_per_batch
-        x = cfg.algo.exploration
-        epsilon = x.eps_end + (1 - x.eps_end) * x.base_epsilon  # the trainer's, with any exploration floor
+        epsilon = final_epsilon(cfg)
         for _ in range(args.repeats):
             plain = plain_loop(args.updates, n, f, u, epsilon, fused=False)
             plain_fused = plain_loop(args.updates, n, f, u, epsilon, fused=True)

@@ -230,9 +230,13 @@ def train(cfg: DictConfig, run_dir: Path, resume: bool = False) -> dict:
                 continue
             iteration += 1
             # Off-policy: one replay draw holds every update's minibatch (the buffer does not change
-            # between them, and each draw costs ~0.15 ms of replay-buffer overhead); on-policy: the batch.
-            minibatches = (agent.replay_buffer.sample().chunk(agent.updates_per_batch)
-                           if agent.replay_buffer is not None else [batch] * agent.updates_per_batch)
+            # between them, and each draw costs ~0.15 ms of replay-buffer overhead), split only when
+            # there are several (`chunk(1)` alone costs ~30 us); on-policy: the batch.
+            if agent.replay_buffer is None:
+                minibatches = [batch] * agent.updates_per_batch
+            else:
+                draw = agent.replay_buffer.sample()
+                minibatches = draw.chunk(agent.updates_per_batch) if agent.updates_per_batch > 1 else (draw,)
             for minibatch in minibatches:
                 loss = update(minibatch)
                 if not torch.isfinite(loss):  # stop before a poisoned step reaches a checkpoint
