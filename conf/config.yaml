@@ -11,6 +11,7 @@ defaults:
   - experiment: null   # named, exact recipes (e.g. mountaincar_dqn_tutorial); they override tuned/
 
 seed: 0
+num_seeds: 1           # K independent agents in one process, seeds seed .. seed+K-1 (outputs in seed_<s>/)
 resume: null           # a run directory: continue it from its latest checkpoint (with its own config)
 
 trainer:               # rlpipe/trainer.py

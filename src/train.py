@@ -49,10 +49,18 @@ def main(cfg: DictConfig) -> float:
     except OSError as err:  # e.g. a full disk while saving: the message names the last good checkpoint
         print(f"error: {err}", file=sys.stderr)
         sys.exit(1)
-    print(f"final greedy return over {summary['final_eval_episodes']} episodes: "
-          f"{summary['final_return_mean']:.1f} +- {summary['final_return_std']:.1f} "
-          f"({summary['iterations_per_s']:.0f} it/s); run dir: {run_dir}")
-    return summary["final_return_mean"]  # the objective Hydra sweepers optimise
+    if "members" in summary:  # several seeds: each member's final return, then over members
+        seeds = summary["seeds"]
+        print(f"final greedy return over {summary['final_eval_episodes']} episodes of each of {len(seeds)} members "
+              f"(seeds {seeds[0]}..{seeds[-1]}): " + ", ".join(f"{v:.1f}" for v in summary["members"].values()))
+        print(f"{len(seeds)} members (seeds {seeds[0]}..{seeds[-1]}): mean {summary['final_return_mean']:.1f}, "
+              f"min {summary['final_return_min']:.1f}, max {summary['final_return_max']:.1f} "
+              f"({summary['seed_iterations_per_s']:.0f} seed-iterations/s); run dir: {run_dir}")
+    else:
+        print(f"final greedy return over {summary['final_eval_episodes']} episodes: "
+              f"{summary['final_return_mean']:.1f} +- {summary['final_return_std']:.1f} "
+              f"({summary['iterations_per_s']:.0f} it/s); run dir: {run_dir}")
+    return summary["final_return_mean"]  # the objective Hydra sweepers optimise (several seeds: their mean)
 
 
 if __name__ == "__main__":

@@ -108,7 +108,7 @@ def _fixed_segment(num_workers: int, steps: int, seed: int = 0) -> TensorDict:
 def _grads(agent, batch):
     agent.loss.zero_grad()
     losses = agent.loss(batch)
-    sum(v for k, v in losses.items() if k.startswith("loss")).backward()
+    sum(v.mean() for k, v in losses.items() if k.startswith("loss")).backward()  # the losses are unreduced
     return torch.cat([p.grad.flatten() for p in agent.loss.parameters()])
 
 

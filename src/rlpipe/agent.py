@@ -53,6 +53,9 @@ class Agent:
     # a factory, because worker processes build their own envs.
     env_transforms: Callable[[], list[Transform]] | None = None
     compilable: bool = True  # False where torch.compile would recompile the update on every batch
+    # Independent agents trained together (rlpipe/members.py): every batch, and every network's
+    # parameters, lead with them member-major; frames_per_batch and init_random_frames count all.
+    members: int = 1
 
     def state_dict(self) -> dict[str, Any]:
         """Everything training changes: networks (target networks included), exploration counters,

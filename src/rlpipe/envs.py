@@ -81,17 +81,21 @@ def bounds_normalization(env: EnvBase) -> ObservationNorm:
 
 
 def make_env(
-    cfg: DictConfig, *, train: bool, seed: int, num_envs: int | None = None, render_mode: str | None = None,
-    policy_transforms: Callable[[], list[Transform]] | None = None,
+    cfg: DictConfig, *, train: bool, seed: int | list[int], num_envs: int | None = None,
+    render_mode: str | None = None, policy_transforms: Callable[[], list[Transform]] | None = None,
 ) -> EnvBase:
     """The training env (shaped, `cfg.num_envs` copies) or an evaluation env (true reward).
 
     `num_envs` overrides the copy count; evaluation uses one copy per episode it runs at once.
+    `seed` may list one seed per member (`rlpipe.members`): then every member gets `num_envs`
+    copies, member-major, and member k's copy n is seeded `seed[k] + n`, as one seed's run seeds
+    its copies; so a member's envs depend on its own seed only.
     Shaping reads the raw observation, so it comes before any normalisation. `policy_transforms`
     makes what the policy needs from the env (`Agent.env_transforms`); it goes last.
     """
     num_envs = cfg.num_envs if num_envs is None else num_envs
-    base = _gym_env(cfg, num_envs, render_mode)
+    seeds = [seed] if isinstance(seed, int) else list(seed)
+    base = _gym_env(cfg, num_envs * len(seeds), render_mode)
     transforms = []
     if train and cfg.get("reward_shaping") is not None:
         transforms.append(instantiate(cfg.reward_shaping))
@@ -102,7 +106,10 @@ def make_env(
     if policy_transforms is not None:
         transforms += policy_transforms()
     env = TransformedEnv(base, Compose(*transforms))
-    env.set_seed(seed)
+    if len(seeds) == 1:
+        env.set_seed(seeds[0])  # copies seeded seed, seed + 1, ... (Gymnasium's vector seeding)
+    else:
+        env.reset(seed=[s + n for s in seeds for n in range(num_envs)])
     return env
 
 

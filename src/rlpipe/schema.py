@@ -127,6 +127,7 @@ class A2CConfig(AlgoConfig):
 @dataclass
 class Config:
     seed: int = 0
+    num_seeds: int = 1  # members trained in one process, seeds seed .. seed + num_seeds - 1
     resume: str | None = None
     trainer: TrainerConfig = field(default_factory=TrainerConfig)
     algo: Any = MISSING

@@ -1,6 +1,15 @@
 """The generic trainer: collector -> (replay buffer) -> loss -> optimizer -> target update ->
 schedules -> evaluation / logging / checkpoints. It knows no algorithm by name; an algorithm module
-(`cfg.algo.builder`) builds the `Agent` it drives."""
+(`cfg.algo.builder`) builds the `Agent` it drives.
+
+`num_seeds=K` trains K independent members of one recipe in this process (rlpipe/members.py): the
+agent's networks are stacked, the envs hold every member's copies, and each member gets its own
+outputs in `seed_<s>/`. One seed (K=1) writes them into the run directory itself, as always.
+
+`train` reads in three phases: `setup` (envs, agent, collector, outputs; or a resumed checkpoint),
+`loop` (the training iterations), `finish` (final evaluation of the last and the best weights, and
+each member's summary).
+"""
 
 from __future__ import annotations
 
@@ -8,9 +17,11 @@ import random
 import signal
 import sys
 import time
+from dataclasses import dataclass, field
 from functools import partial
 from pathlib import Path
 from types import SimpleNamespace
+from typing import Any
 
 import numpy as np
 import torch
@@ -23,6 +34,13 @@ from rlpipe.agent import Agent, CollectorFailed, ConfigError, TrainingDiverged, 
 from rlpipe.config import check_config
 from rlpipe.envs import make_env
 from rlpipe.evaluation import episode_returns, random_policy
+from rlpipe.members import (
+    clip_grad_norm_per_member,
+    load_member_state_dict,
+    member_loss,
+    member_state_dict,
+    split_member_draw,
+)
 from rlpipe.run_outputs import (
     MetricsLog,
     atomic_write,
@@ -37,25 +55,27 @@ from rlpipe.video import record_episodes
 
 
 def make_update(agent: Agent, compile: bool):
-    """One gradient step on a batch; the sum of the loss module's `loss*` terms is minimised."""
+    """One gradient step on a batch. Each member minimises the sum of the loss module's `loss*`
+    terms, each reduced to that member's mean; the step returns the members' losses ([K])."""
     params = list(agent.loss.parameters())
+    members = agent.members
 
-    def total_loss(batch):
+    def member_losses(batch):
         losses = agent.loss(batch)
-        return sum(v for k, v in losses.items() if k.startswith("loss"))
+        return sum(member_loss(v, members) for k, v in losses.items() if k.startswith("loss"))
 
     # Per-call Python overhead in the loss dominates at these network sizes, so the loss (its forward,
     # and through AOTAutograd its backward) is compiled. Only the loss: Dynamo will not trace
     # `Optimizer.zero_grad`, and compiling the whole step split it into three graphs (measured for
     # the DQN defaults: 1.01 ms per step whole, 0.75 ms loss-only with the algorithms' fused Adam).
-    forward = torch.compile(total_loss) if compile else total_loss
+    forward = torch.compile(member_losses) if compile else member_losses
 
     def update(batch):
         loss = forward(batch)
         agent.optimizer.zero_grad(set_to_none=True)
-        loss.backward()
+        loss.sum().backward()  # members share no parameter: each gets exactly its own gradient
         if agent.max_grad_norm is not None:
-            torch.nn.utils.clip_grad_norm_(params, agent.max_grad_norm)
+            clip_grad_norm_per_member(params, agent.max_grad_norm, members)
         agent.optimizer.step()
         return loss.detach()
 
@@ -122,8 +142,101 @@ def collector_batches(collector, where):
         yield batch
 
 
-def train(cfg: DictConfig, run_dir: Path, resume: bool = False) -> dict:
-    """Trains `cfg` in `run_dir`; `resume=True` continues the run there from its latest checkpoint."""
+@dataclass
+class Member:
+    """One member's outputs and bookkeeping: its seed, directory, metrics and best evaluation."""
+
+    seed: int
+    dir: Path
+    metrics: MetricsLog | None = None
+    logger: Any = None
+    best: dict = field(default_factory=lambda: {"eval_return_mean": -float("inf"), "iteration": None,
+                                                "policy": None})
+
+
+@dataclass
+class Run:
+    """What the three phases share."""
+
+    cfg: DictConfig
+    t: SimpleNamespace  # trainer settings as plain attributes: read every iteration
+    dir: Path
+    agent: Agent
+    collector: Any
+    eval_env: Any
+    members: list[Member]
+    update: Any
+    warmup_frames: int
+    iteration: int = 0
+    frames: int = 0  # all members' frames
+    eval_mean: torch.Tensor | None = None  # [K], the last periodic evaluation
+    eval_std: torch.Tensor | None = None
+    random_return: list[float] | None = None
+    start: float = 0.0
+    stopped_by: str | None = None
+    _solo: Any = None
+
+    @property
+    def ckpt_dir(self) -> Path:
+        return self.dir / "checkpoints"
+
+    @property
+    def seeds(self) -> list[int]:
+        return [m.seed for m in self.members]
+
+    def evaluate(self) -> None:
+        """The periodic greedy evaluation of every member; keeps each member's best weights."""
+        returns = episode_returns(self.eval_env, self.agent.policy, self.cfg.env.max_episode_steps)
+        returns = returns.reshape(len(self.members), -1)
+        self.eval_mean, self.eval_std = returns.mean(1), returns.std(1)
+        for k, member in enumerate(self.members):
+            if self.eval_mean[k] > member.best["eval_return_mean"]:  # a state dict copy: small
+                member.best.update(eval_return_mean=self.eval_mean[k].item(), iteration=self.iteration,
+                                   policy=member_state_dict(self.agent.policy, k))
+
+    def checkpoint(self) -> None:
+        """Everything a resumed run needs; written atomically, the oldest beyond keep_checkpoints removed."""
+        cfg = self.cfg
+        state = {"agent": self.agent.state_dict(), "iteration": self.iteration, "frames": self.frames,
+                 "algo": cfg.algo.name, "env": cfg.env.name, "config": OmegaConf.to_container(cfg, resolve=True),
+                 "member_seeds": self.seeds, "rng": rng_state(), "best": [m.best for m in self.members],
+                 "last_eval": [self.eval_mean.tolist(), self.eval_std.tolist()],
+                 "random_return": self.random_return, "wall_time_s": time.perf_counter() - self.start,
+                 "envs": env_state.collector_snapshot(self.collector, self.eval_env)}  # None: not restorable
+        try:
+            save_checkpoint(self.ckpt_dir / f"iter_{self.iteration:08d}.pt", state)
+        except OSError as err:  # full disk, lost permissions: the previous checkpoints are untouched
+            raise OSError(f"could not save the checkpoint at iteration {self.iteration} in {self.ckpt_dir} "
+                          f"({err.strerror}); the last good one is {last_checkpoint(self.ckpt_dir)}") from err
+        for old in sorted(self.ckpt_dir.glob("iter_*.pt"))[: -self.t.keep_checkpoints]:
+            old.unlink()
+
+    def solo_policy(self, k: int):
+        """Member k's current policy as the one-seed network (videos: an env of one copy)."""
+        if len(self.members) == 1:
+            return self.agent.policy
+        if self._solo is None:
+            env = make_env(self.cfg.env, train=True, seed=self.members[0].seed)
+            self._solo = get_method(self.cfg.algo.builder)(self.cfg.algo, env, total_updates=1).policy
+            env.close()
+        self._solo.load_state_dict(member_state_dict(self.agent.policy, k))
+        return self._solo
+
+
+def train(cfg: DictConfig, run_dir: Path, resume: bool = False, member_seeds: list[int] | None = None) -> dict:
+    """Trains `cfg` in `run_dir`; `resume=True` continues the run there from its latest checkpoint.
+    The members' seeds are `cfg.seed .. cfg.seed + cfg.num_seeds - 1` unless `member_seeds` lists
+    them; the run's own random stream (exploration, replay draws, sampled actions) is seeded by
+    `cfg.seed`, and member k takes its own part of every draw."""
+    run = setup(cfg, run_dir, resume, member_seeds)
+    loop(run)
+    if run.stopped_by is not None and run.iteration < run.t.iterations:
+        raise TrainingInterrupted(f"{run.stopped_by} at iteration {run.iteration}: checkpoint saved; resume with\n"
+                                  f"  python src/train.py resume={run_dir}")
+    return finish(run)
+
+
+def setup(cfg: DictConfig, run_dir: Path, resume: bool, member_seeds: list[int] | None) -> Run:
     check_config(cfg)
     ckpt_dir = run_dir / "checkpoints"
     resumed = None
@@ -132,21 +245,30 @@ def train(cfg: DictConfig, run_dir: Path, resume: bool = False) -> dict:
         if latest is None:
             raise ConfigError(f"resume={run_dir}: there is no checkpoint to resume from in {ckpt_dir}")
         resumed = load_checkpoint(latest)
+        member_seeds = resumed["member_seeds"]
         print(f"resuming {run_dir} from {latest.name} (iteration {resumed['iteration']})", file=sys.stderr)
+    seeds = list(member_seeds) if member_seeds is not None else [cfg.seed + k for k in range(cfg.num_seeds)]
+    if len(set(seeds)) != len(seeds):
+        raise ConfigError(f"the members' seeds must differ: {seeds}")
+    several = len(seeds) > 1
+    members = [Member(s, run_dir / f"seed_{s}" if several else run_dir) for s in seeds]
     try:
         run_dir.mkdir(parents=True, exist_ok=True)
         if not resume:
-            atomic_write(run_dir / "config.yaml", lambda f: f.write(OmegaConf.to_yaml(cfg, resolve=True)), mode="w")
+            write_config(run_dir, cfg)
+            for m in members if several else []:  # each member's config: a one-seed run of the recipe
+                write_config(m.dir, OmegaConf.merge(cfg, {"seed": m.seed, "num_seeds": 1}))
     except OSError as err:
         raise ConfigError(f"cannot write to the run directory {run_dir}: {err.strerror}") from None
-    t = SimpleNamespace(**OmegaConf.to_container(cfg.trainer))  # plain attributes: read every iteration
+    t = SimpleNamespace(**OmegaConf.to_container(cfg.trainer))
     torch.set_num_threads(t.torch_threads)
     seed_everything(cfg.seed)
 
-    spec_env = make_env(cfg.env, train=True, seed=cfg.seed)  # what the agent's networks are shaped by
-    eval_env = make_env(cfg.env, train=False, seed=cfg.seed + 1, num_envs=t.eval_episodes)
+    spec_env = make_env(cfg.env, train=True, seed=seeds[0])  # one member's env: what the networks are shaped by
+    eval_env = make_env(cfg.env, train=False, seed=[s + 1 for s in seeds], num_envs=t.eval_episodes)
     make_agent = get_method(cfg.algo.builder)
-    agent: Agent = make_agent(cfg.algo, spec_env, total_updates=t.iterations * cfg.algo.updates_per_batch)
+    agent: Agent = make_agent(cfg.algo, spec_env, total_updates=t.iterations * cfg.algo.updates_per_batch,
+                              seeds=seeds if several else None)
     spec_env.close()
     if resumed is not None:
         agent.load_state_dict(resumed["agent"])
@@ -156,7 +278,7 @@ def train(cfg: DictConfig, run_dir: Path, resume: bool = False) -> dict:
             eval_env.append_transform(transform)
     # Factories, not envs: worker processes build their own, each worker's copies with their own seeds.
     num_workers = cfg.collector.get("num_workers", 1)
-    env_factories = [partial(make_env, cfg.env, train=True, seed=cfg.seed + w * cfg.env.num_envs,
+    env_factories = [partial(make_env, cfg.env, train=True, seed=[s + w * cfg.env.num_envs for s in seeds],
                              policy_transforms=agent.env_transforms) for w in range(num_workers)]
     frames_per_batch = agent.frames_per_batch * num_workers
     # Whole batches of random frames, as the collectors round them: iterations count exactly.
@@ -168,144 +290,183 @@ def train(cfg: DictConfig, run_dir: Path, resume: bool = False) -> dict:
         total_frames=warmup_frames + t.iterations * frames_per_batch - done_frames,
         init_random_frames=max(0, warmup_frames - done_frames), postproc=agent.postproc,
     )
-    update = make_update(agent, t.compile and agent.compilable)
-    logger = instantiate(cfg.logger.backend, log_dir=str(run_dir)) if cfg.logger.backend else None
+    run = Run(cfg, t, run_dir, agent, collector, eval_env, members, make_update(agent, t.compile and agent.compilable),
+              warmup_frames)
     # Resumed: rows logged after the checkpoint are dropped, as those iterations run again.
-    metrics = MetricsLog(run_dir / "metrics.csv", logger,
-                         keep_until_iteration=resumed["iteration"] if resumed is not None else None)
-
-    best = {"eval_return_mean": -float("inf"), "iteration": None, "policy": None}
-
-    def evaluate(iteration: int) -> tuple[float, float]:
-        returns = episode_returns(eval_env, agent.policy, cfg.env.max_episode_steps)
-        mean = returns.mean().item()
-        if mean > best["eval_return_mean"]:  # keep the best evaluated policy (small: a state dict copy)
-            best.update(eval_return_mean=mean, iteration=iteration,
-                        policy={k: v.detach().clone() for k, v in agent.policy.state_dict().items()})
-        return mean, returns.std().item()
-
-    def checkpoint(iteration: int, frames: int) -> None:
-        """Everything a resumed run needs; written atomically, the oldest beyond keep_checkpoints removed."""
-        state = {"agent": agent.state_dict(), "iteration": iteration, "frames": frames,
-                 "algo": cfg.algo.name, "env": cfg.env.name, "config": OmegaConf.to_container(cfg, resolve=True),
-                 "rng": rng_state(), "best": best, "last_eval": [eval_mean, eval_std],
-                 "random_return": random_return, "wall_time_s": time.perf_counter() - start,
-                 "envs": env_state.collector_snapshot(collector, eval_env)}  # None: not restorable exactly
-        try:
-            save_checkpoint(ckpt_dir / f"iter_{iteration:08d}.pt", state)
-        except OSError as err:  # full disk, lost permissions: the previous checkpoints are untouched
-            raise OSError(f"could not save the checkpoint at iteration {iteration} in {ckpt_dir} ({err.strerror}); "
-                          f"the last good one is {last_checkpoint(ckpt_dir)}") from err
-        for old in sorted(ckpt_dir.glob("iter_*.pt"))[: -t.keep_checkpoints]:
-            old.unlink()
+    for m in members:
+        m.logger = instantiate(cfg.logger.backend, log_dir=str(m.dir)) if cfg.logger.backend else None
+        m.metrics = MetricsLog(m.dir / "metrics.csv", m.logger,
+                               keep_until_iteration=resumed["iteration"] if resumed is not None else None)
 
     if resumed is None:
-        random_return = episode_returns(eval_env, random_policy(eval_env), cfg.env.max_episode_steps).mean().item()
-        eval_mean, eval_std = evaluate(0)
-        start = time.perf_counter()
-        metrics.log({"iteration": 0, "frames": 0, "eval_return_mean": eval_mean, "eval_return_std": eval_std,
-                     "wall_time_s": 0.0, **agent.metrics()})
-        iteration = frames = 0
+        random_returns = episode_returns(eval_env, random_policy(eval_env), cfg.env.max_episode_steps)
+        run.random_return = random_returns.reshape(len(seeds), -1).mean(1).tolist()
+        run.evaluate()
+        run.start = time.perf_counter()
+        log_row(run, loss=None, evaluated=True, rate=None)
     else:
-        random_return, (eval_mean, eval_std) = resumed["random_return"], resumed["last_eval"]
-        best.update(resumed["best"])
-        start = time.perf_counter() - resumed["wall_time_s"]
-        iteration, frames = resumed["iteration"], resumed["frames"]
+        run.random_return = resumed["random_return"]
+        run.eval_mean, run.eval_std = (torch.tensor(x) for x in resumed["last_eval"])
+        for m, best in zip(members, resumed["best"], strict=True):
+            m.best.update(best)
+        run.start = time.perf_counter() - resumed["wall_time_s"]
+        run.iteration, run.frames = resumed["iteration"], resumed["frames"]
         if resumed.get("envs") is not None:  # classic-control envs continue their episodes exactly
             env_state.collector_restore(collector, eval_env, resumed["envs"])
         else:
             print("resume: these envs start new episodes (their simulator state cannot be saved)", file=sys.stderr)
         set_rng_state(resumed["rng"])
-    last_time, last_iteration = time.perf_counter(), iteration
-    loss = torch.tensor(float("nan"))
-    bar = tqdm(total=t.iterations, initial=iteration, disable=not t.progress_bar, mininterval=1.0,
+    return run
+
+
+def write_config(directory: Path, cfg: DictConfig) -> None:
+    atomic_write(directory / "config.yaml", lambda f: f.write(OmegaConf.to_yaml(cfg, resolve=True)), mode="w")
+
+
+def log_row(run: Run, loss: torch.Tensor | None, evaluated: bool, rate: float | None) -> None:
+    """One metrics row per member: its own loss, evaluation and frames, the shared schedule values."""
+    extra = run.agent.metrics()
+    frames = run.frames // len(run.members)
+    for k, m in enumerate(run.members):
+        m.metrics.log({"iteration": run.iteration, "frames": frames,
+                       "loss": None if loss is None else loss[k].item(),
+                       "eval_return_mean": run.eval_mean[k].item() if evaluated else None,
+                       "eval_return_std": run.eval_std[k].item() if evaluated else None,
+                       "wall_time_s": time.perf_counter() - run.start if rate is not None else 0.0,
+                       "iterations_per_s": rate, **extra})
+
+
+def loop(run: Run) -> None:
+    """Collect, store, update, evaluate, log and checkpoint until the iterations are done or a
+    signal asks to stop (then a checkpoint is saved at the end of the iteration in progress)."""
+    agent, t = run.agent, run.t
+    last_time, last_iteration = time.perf_counter(), run.iteration
+    loss = None
+    bar = tqdm(total=t.iterations, initial=run.iteration, disable=not t.progress_bar, mininterval=1.0,
                dynamic_ncols=True)
     with StopRequest() as stop:
         # The lambda reads the iteration at the moment the collector fails, hence the late binding.
-        for batch in collector_batches(collector, lambda: (iteration, last_checkpoint(ckpt_dir))):  # noqa: B023
-            frames += batch.numel()
+        for batch in collector_batches(run.collector, lambda: (run.iteration, last_checkpoint(run.ckpt_dir))):
+            run.frames += batch.numel()
             if agent.replay_buffer is not None:
-                agent.replay_buffer.extend(batch.reshape(-1))
-            if frames <= warmup_frames:  # warm-up: the random policy fills the buffer
+                agent.replay_buffer.extend(batch)
+            if run.frames <= run.warmup_frames:  # warm-up: the random policy fills the buffer
                 continue
-            iteration += 1
+            run.iteration += 1
             # Off-policy: one replay draw holds every update's minibatch (the buffer does not change
-            # between them, and each draw costs ~0.15 ms of replay-buffer overhead), split only when
-            # there are several (`chunk(1)` alone costs ~30 us); on-policy: the batch.
+            # between them, and each draw costs ~0.15 ms of replay-buffer overhead); on-policy: the batch.
             if agent.replay_buffer is None:
                 minibatches = [batch] * agent.updates_per_batch
             else:
-                draw = agent.replay_buffer.sample()
-                minibatches = draw.chunk(agent.updates_per_batch) if agent.updates_per_batch > 1 else (draw,)
+                minibatches = split_member_draw(agent.replay_buffer.sample(), agent.members, agent.updates_per_batch)
             for minibatch in minibatches:
-                loss = update(minibatch)
-                if not torch.isfinite(loss):  # stop before a poisoned step reaches a checkpoint
-                    raise TrainingDiverged(f"iteration {iteration}: the loss is {loss.item()}; the last good "
-                                           f"checkpoint is {last_checkpoint(ckpt_dir)}")
+                loss = run.update(minibatch)
+                if not torch.isfinite(loss).all():  # stop before a poisoned step reaches a checkpoint
+                    values = loss.item() if agent.members == 1 else loss.tolist()
+                    diverged(run, f"the loss is {values}", (~torch.isfinite(loss)).nonzero()[0].item())
                 if agent.target_updater is not None:
                     agent.target_updater.step()
                 for schedule in agent.schedules:
                     schedule.step()
 
-            evaluated = iteration % t.eval_every == 0
+            evaluated = run.iteration % t.eval_every == 0
             if evaluated:
-                eval_mean, eval_std = evaluate(iteration)
-            if evaluated or iteration % t.log_every == 0:
-                bad = [name for name, p in agent.loss.named_parameters() if not torch.isfinite(p).all()]
-                if bad:
-                    raise TrainingDiverged(f"iteration {iteration}: non-finite values in {bad[0]}; the last good "
-                                           f"checkpoint is {last_checkpoint(ckpt_dir)}")
+                run.evaluate()
+            if evaluated or run.iteration % t.log_every == 0:
+                check_parameters(run)
                 now = time.perf_counter()
-                rate = (iteration - last_iteration) / (now - last_time)
-                last_iteration, last_time = iteration, now
-                extra = agent.metrics()
-                metrics.log({"iteration": iteration, "frames": frames, "loss": loss.item(),
-                             "eval_return_mean": eval_mean if evaluated else None,
-                             "eval_return_std": eval_std if evaluated else None,
-                             "wall_time_s": now - start, "iterations_per_s": rate, **extra})
-                bar.update(iteration - bar.n)
-                bar.set_postfix(eval_return=f"{eval_mean:.1f}", **{k: f"{v:.3f}" for k, v in extra.items()})
-            if t.video_every and iteration % t.video_every == 0:  # only this env renders (rendering is slow)
-                record_episodes(cfg.env, agent.policy, run_dir / "videos" / f"iter_{iteration:08d}", episodes=1,
-                                seed=cfg.seed + 3, policy_transforms=agent.env_transforms)
-            if iteration % t.checkpoint_every == 0 and iteration < t.iterations:
-                checkpoint(iteration, frames)
+                rate = (run.iteration - last_iteration) / (now - last_time)
+                last_iteration, last_time = run.iteration, now
+                log_row(run, loss, evaluated, rate)
+                bar.update(run.iteration - bar.n)
+                bar.set_postfix(progress_fields(run))
+            if t.video_every and run.iteration % t.video_every == 0:  # only this env renders (rendering is slow)
+                m = run.members[0]
+                record_episodes(run.cfg.env, run.solo_policy(0), m.dir / "videos" / f"iter_{run.iteration:08d}",
+                                episodes=1, seed=m.seed + 3, policy_transforms=agent.env_transforms)
+            if run.iteration % t.checkpoint_every == 0 and run.iteration < t.iterations:
+                run.checkpoint()
             if stop.signal is not None:
+                run.stopped_by = stop.signal
                 break
     bar.close()
-    train_time = time.perf_counter() - start
-    collector.shutdown()
-    checkpoint(iteration, frames)
-    metrics.close()
-    if stop.signal is not None and iteration < t.iterations:
-        raise TrainingInterrupted(f"{stop.signal} at iteration {iteration}: checkpoint saved; resume with\n"
-                                  f"  python src/train.py resume={run_dir}")
+    run.collector.shutdown()
+    run.checkpoint()
+    for m in run.members:
+        m.metrics.close()
 
-    # Final evaluation of the last weights and of the best evaluated ones, on the same fresh episodes.
-    def final_returns() -> dict[str, float]:
-        env = make_env(cfg.env, train=False, seed=cfg.seed + 2, num_envs=t.final_eval_episodes,
+
+def progress_fields(run: Run) -> dict[str, str]:
+    fields = {"eval_return": f"{run.eval_mean.mean().item():.1f}"}
+    if len(run.members) > 1:  # the members' mean and their worst
+        fields["min"] = f"{run.eval_mean.min().item():.1f}"
+    return fields | {k: f"{v:.3f}" for k, v in run.agent.metrics().items()}
+
+
+def diverged(run: Run, what: str, k: int) -> None:
+    member = f" (member seed {run.members[k].seed})" if len(run.members) > 1 else ""
+    raise TrainingDiverged(f"iteration {run.iteration}{member}: {what}; the last good checkpoint is "
+                           f"{last_checkpoint(run.ckpt_dir)}")
+
+
+def check_parameters(run: Run) -> None:
+    for name, p in run.agent.loss.named_parameters():  # every parameter is stacked [members, ...]
+        finite = torch.isfinite(p).reshape(run.agent.members, -1).all(1)
+        if not finite.all():
+            diverged(run, f"non-finite values in {name}", (~finite).nonzero()[0].item())
+
+
+def finish(run: Run) -> dict:
+    """Evaluates the last and each member's best weights on the same fresh episodes, writes each
+    member's best_policy.pt, summary.json and curve; returns the run's summary (one seed: its own)."""
+    cfg, t, agent = run.cfg, run.t, run.agent
+    train_time = time.perf_counter() - run.start
+    seeds, k_members = run.seeds, len(run.members)
+
+    def final_returns() -> list[dict[str, float]]:
+        env = make_env(cfg.env, train=False, seed=[s + 2 for s in seeds], num_envs=t.final_eval_episodes,
                        policy_transforms=agent.env_transforms)
-        r = episode_returns(env, agent.policy, cfg.env.max_episode_steps)
-        return {"mean": r.mean().item(), "std": r.std().item(), "min": r.min().item(), "max": r.max().item()}
+        r = episode_returns(env, agent.policy, cfg.env.max_episode_steps).reshape(k_members, -1)
+        env.close()
+        return [{"mean": x.mean().item(), "std": x.std().item(), "min": x.min().item(), "max": x.max().item()}
+                for x in r]
 
     last = final_returns()
-    save_checkpoint(run_dir / "best_policy.pt", {"policy": best["policy"], "iteration": best["iteration"],
-                                                  "algo": cfg.algo.name, "env": cfg.env.name})
-    agent.policy.load_state_dict(best["policy"])
+    for k, m in enumerate(run.members):
+        save_checkpoint(m.dir / "best_policy.pt", {"policy": m.best["policy"], "iteration": m.best["iteration"],
+                                                   "algo": cfg.algo.name, "env": cfg.env.name})
+        load_member_state_dict(agent.policy, k, m.best["policy"])
     best_eval = final_returns()
-    final = best_eval if t.final_policy == "best_eval" else last
-    summary = {
-        "algo": cfg.algo.name, "env": cfg.env.name, "seed": cfg.seed, "iterations": iteration, "frames": frames,
-        "final_eval_episodes": t.final_eval_episodes, "final_policy": t.final_policy,
-        **{f"final_return_{k}": v for k, v in final.items()},
-        "last_policy_return": last, "best_eval_policy_return": best_eval,
-        "best_eval_iteration": best["iteration"], "best_eval_return_mean": best["eval_return_mean"],
-        "random_policy_return": random_return, "last_eval_return_mean": eval_mean,
-        "wall_time_s": train_time, "iterations_per_s": iteration / train_time, "versions": versions(),
-    }
-    write_json(run_dir / "summary.json", summary)
-    plot_curve(run_dir / "metrics.csv", run_dir / "training_curve.png", title=f"Training Progress ({cfg.env.name})",
-               ylim=cfg.env.get("plot_ylim"), baseline=random_return)
-    if logger is not None:
-        logger.experiment.flush()
-    return summary
+    summaries = []
+    for k, m in enumerate(run.members):
+        final = best_eval[k] if t.final_policy == "best_eval" else last[k]
+        summary = {
+            "algo": cfg.algo.name, "env": cfg.env.name, "seed": m.seed, "iterations": run.iteration,
+            "frames": run.frames // k_members, "final_eval_episodes": t.final_eval_episodes,
+            "final_policy": t.final_policy, **{f"final_return_{key}": v for key, v in final.items()},
+            "last_policy_return": last[k], "best_eval_policy_return": best_eval[k],
+            "best_eval_iteration": m.best["iteration"], "best_eval_return_mean": m.best["eval_return_mean"],
+            "random_policy_return": run.random_return[k], "last_eval_return_mean": run.eval_mean[k].item(),
+            "wall_time_s": train_time, "iterations_per_s": run.iteration / train_time, "versions": versions(),
+        }
+        if k_members > 1:
+            summary["run_members"] = k_members  # trained with the others in one process: the wall time is shared
+        write_json(m.dir / "summary.json", summary)
+        plot_curve(m.dir / "metrics.csv", m.dir / "training_curve.png", title=f"Training Progress ({cfg.env.name})",
+                   ylim=cfg.env.get("plot_ylim"), baseline=run.random_return[k])
+        if m.logger is not None:
+            m.logger.experiment.flush()
+        summaries.append(summary)
+    if k_members == 1:
+        return summaries[0]
+    finals = np.array([s["final_return_mean"] for s in summaries])
+    overall = {"algo": cfg.algo.name, "env": cfg.env.name, "seeds": seeds, "final_policy": t.final_policy,
+               "final_eval_episodes": t.final_eval_episodes, "final_return_mean": float(finals.mean()),
+               "final_return_std": float(finals.std()), "final_return_min": float(finals.min()),
+               "final_return_max": float(finals.max()), "members": {str(s["seed"]): s["final_return_mean"]
+                                                                     for s in summaries},
+               "iterations": run.iteration, "frames": run.frames, "wall_time_s": train_time,
+               "iterations_per_s": run.iteration / train_time,
+               "seed_iterations_per_s": k_members * run.iteration / train_time, "versions": versions()}
+    write_json(run.dir / "run_summary.json", overall)
+    return overall

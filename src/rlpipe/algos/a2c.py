@@ -26,6 +26,7 @@ from torchrl.objectives import A2CLoss, ValueEstimators
 
 from rlpipe.agent import Agent, ConfigError
 from rlpipe.envs import is_discrete, observation_size
+from rlpipe.members import StackedLinear, build_members
 from rlpipe.networks import mlp, trunk
 
 
@@ -105,20 +106,32 @@ def first_layer_l2(module: nn.Module, l2: float) -> list[dict]:
     params = [p for p in module.parameters() if p.requires_grad]
     if l2 == 0:
         return [{"params": params}]
-    first = next(m for m in module.modules() if isinstance(m, nn.Linear | nn.LSTM | nn.GRU))
+    first = next(m for m in module.modules() if isinstance(m, nn.Linear | StackedLinear | nn.LSTM | nn.GRU))
     decayed = [first.weight] if isinstance(first, nn.Linear) else [first.weight_ih_l0]
     rest = [p for p in params if all(p is not d for d in decayed)]
     return [{"params": decayed, "weight_decay": 2 * l2}, {"params": rest}]
 
 
-def make_agent(cfg: DictConfig, env: EnvBase, total_updates: int) -> Agent:
-    actor = make_actor(cfg.actor, env)
-    critic = ValueOperator(mlp(observation_size(env), 1, list(cfg.critic.num_cells)), in_keys=["observation"])
-
+def make_agent(cfg: DictConfig, env: EnvBase, total_updates: int, seeds: list[int] | None = None) -> Agent:
+    """`seeds`: one per member (rlpipe/members.py); None: one agent from the global RNG. `env` is
+    one member's training env."""
     recurrent = cfg.actor.network in RECURRENT
+    members = 1 if seeds is None else len(seeds)
+    if recurrent and members > 1:
+        raise ConfigError(f"algo.actor.network={cfg.actor.network} trains one seed per process for now: "
+                          f"num_seeds={members} needs algo.actor.network=mlp")
+
+    def networks():  # actor first, then critic: the order a one-seed run has always drawn them in
+        return nn.ModuleDict({"actor": make_actor(cfg.actor, env),
+                              "critic": mlp(observation_size(env), 1, list(cfg.critic.num_cells))})
+
+    nets = build_members(networks, seeds)
+    actor, critic = nets["actor"], ValueOperator(nets["critic"], in_keys=["observation"])
+
+    # Unreduced: the trainer takes each member's mean (rlpipe.members.member_loss).
     loss = (SegmentA2CLoss if recurrent else A2CLoss)(
         actor, critic, entropy_coeff=cfg.entropy_coef, critic_coeff=cfg.critic_coef,
-        loss_critic_type=cfg.loss_critic_type,
+        loss_critic_type=cfg.loss_critic_type, reduction="none",
     )
     loss.make_value_estimator(ValueEstimators.GAE, gamma=cfg.gamma, lmbda=cfg.gae_lambda)
     # One Adam over two parameter groups is two independent Adams: the update is per parameter.
@@ -130,7 +143,7 @@ def make_agent(cfg: DictConfig, env: EnvBase, total_updates: int) -> Agent:
         schedules.append(torch.optim.lr_scheduler.LinearLR(optimizer, 1.0, cfg.lr_end_factor, total_updates))
     return Agent(
         policy=actor, collect_policy=actor, loss=loss, optimizer=optimizer,
-        frames_per_batch=cfg.num_steps * env.batch_size.numel(), schedules=schedules,
+        frames_per_batch=cfg.num_steps * env.batch_size.numel() * members, schedules=schedules, members=members,
         max_grad_norm=cfg.max_grad_norm,
         # Recurrent actors need every env they act in to mark episode starts and hold their state.
         env_transforms=partial(recurrent_env_transforms, actor) if recurrent else None,

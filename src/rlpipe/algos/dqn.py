@@ -14,6 +14,7 @@ from torchrl.objectives import DQNLoss, HardUpdate, SoftUpdate, ValueEstimators
 from rlpipe.agent import Agent, ConfigError
 from rlpipe.envs import is_discrete, observation_size
 from rlpipe.exploration import LinearEGreedyModule
+from rlpipe.members import MemberSampler, build_members
 from rlpipe.networks import init_tf_agents_q_network, mlp
 
 # What a transition needs for the TD target; the Q-values the policy wrote are not stored.
@@ -21,15 +22,21 @@ _STORED_KEYS = ["observation", "action", ("next", "observation"), ("next", "rewa
                 ("next", "terminated"), ("next", "truncated"), ("next", "done")]
 
 
-def make_agent(cfg: DictConfig, env: EnvBase, total_updates: int) -> Agent:
+def make_agent(cfg: DictConfig, env: EnvBase, total_updates: int, seeds: list[int] | None = None) -> Agent:
+    """`seeds`: one per member (rlpipe/members.py); None: one agent from the global RNG."""
     action_spec = env.full_action_spec_unbatched["action"]
     if not is_discrete(action_spec):
         raise ConfigError(f"algo=dqn needs a discrete action space; this env's actions are "
                           f"{action_spec.__class__.__name__} {tuple(action_spec.shape)}, continuous")
+    members = 1 if seeds is None else len(seeds)
 
-    net = mlp(observation_size(env), int(action_spec.n), list(cfg.q_network.num_cells))
-    if cfg.q_network.init == "tf_agents":
-        init_tf_agents_q_network(net, cfg.q_network.output_weight_range, cfg.q_network.output_bias)
+    def q_network():
+        net = mlp(observation_size(env), int(action_spec.n), list(cfg.q_network.num_cells))
+        if cfg.q_network.init == "tf_agents":
+            init_tf_agents_q_network(net, cfg.q_network.output_weight_range, cfg.q_network.output_bias)
+        return net
+
+    net = build_members(q_network, seeds)
     q_actor = QValueActor(net, in_keys=["observation"], spec=action_spec)
 
     x = cfg.exploration
@@ -43,8 +50,9 @@ def make_agent(cfg: DictConfig, env: EnvBase, total_updates: int) -> Agent:
         explorers.insert(0, EGreedyModule(action_spec, eps_init=floor, eps_end=floor))  # constant: never stepped
     collect_policy = TensorDictSequential(q_actor, *explorers)
 
+    # Unreduced: the trainer takes each member's mean (rlpipe.members.member_loss).
     loss = DQNLoss(q_actor, loss_function=cfg.loss_function, delay_value=True, double_dqn=cfg.double_dqn,
-                   action_space=action_spec)
+                   action_space=action_spec, reduction="none")
     loss.make_value_estimator(ValueEstimators.TD0, gamma=cfg.gamma)
     if cfg.target_update.tau is None:
         # TorchRL's HardUpdate copies when its counter, which runs 0..interval, equals interval: every
@@ -58,9 +66,18 @@ def make_agent(cfg: DictConfig, env: EnvBase, total_updates: int) -> Agent:
     if cfg.lr_end_factor != 1.0:  # linear decay of the learning rate over the run
         schedules.append(torch.optim.lr_scheduler.LinearLR(optimizer, 1.0, cfg.lr_end_factor, total_updates))
 
-    # One draw per iteration holds all of its updates' minibatches (the trainer chunks it).
-    replay_buffer = TensorDictReplayBuffer(storage=LazyTensorStorage(cfg.buffer_size),
-                                           batch_size=cfg.batch_size * cfg.updates_per_batch)
+    # One draw per iteration holds all of its updates' minibatches (the trainer chunks it). Several
+    # members share one buffer laid out [time, member]: each writes and draws only its own column.
+    draw_size = cfg.batch_size * cfg.updates_per_batch * members
+    if members == 1:
+        replay_buffer = TensorDictReplayBuffer(storage=LazyTensorStorage(cfg.buffer_size), batch_size=draw_size)
+    else:
+        replay_buffer = TensorDictReplayBuffer(storage=LazyTensorStorage(cfg.buffer_size * members, ndim=2),
+                                               sampler=MemberSampler(members), batch_size=draw_size)
+
+    def store(batch):  # what the buffer keeps, laid out as its storage is: [frames] or [member, frames]
+        kept = batch.select(*_STORED_KEYS)
+        return kept.reshape(members, -1) if members > 1 else kept.reshape(-1)
 
     def metrics() -> dict[str, float]:
         # Probability that the collector acts uniformly at random (the schedule plus any floor).
@@ -69,8 +86,8 @@ def make_agent(cfg: DictConfig, env: EnvBase, total_updates: int) -> Agent:
 
     return Agent(
         policy=q_actor, collect_policy=collect_policy, loss=loss, optimizer=optimizer,
-        frames_per_batch=cfg.frames_per_batch, updates_per_batch=cfg.updates_per_batch,
-        replay_buffer=replay_buffer, init_random_frames=cfg.init_random_frames,
+        frames_per_batch=cfg.frames_per_batch * members, updates_per_batch=cfg.updates_per_batch, members=members,
+        replay_buffer=replay_buffer, init_random_frames=cfg.init_random_frames * members,
         target_updater=target_updater, schedules=schedules, max_grad_norm=cfg.max_grad_norm, metrics=metrics,
-        postproc=lambda batch: batch.select(*_STORED_KEYS),
+        postproc=store,
     )

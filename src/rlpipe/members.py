@@ -1,0 +1,166 @@
+"""The seed dimension: K independent agents of one recipe trained in one process (`num_seeds=K`).
+
+Every batch is laid out member-major along its first dim: rows [k * M, (k + 1) * M) belong to member
+k (its env copies, its replay draws, its evaluation episodes). Networks hold K stacked copies of their
+parameters and compute all members with one batched matmul, so TorchRL's per-call cost (the env, the
+collector, the replay buffer, the loss) is paid once for all K. Nothing mixes members:
+
+- parameters, target parameters and Adam's moments are stacked [K, ...] and Adam is elementwise;
+- the loss is the sum over members of each member's mean (`member_loss`), so a member's gradient is
+  exactly its solo gradient; gradient clipping is per member (`clip_grad_norm_per_member`);
+- each member draws its own replay indices over its own transitions (`MemberSampler`).
+
+With K=1 the trainer builds today's plain networks (`nn.Linear`), so one seed gives the same numbers
+as before the seed dimension existed.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+import torch
+from torch import nn
+from torchrl.data.replay_buffers.samplers import Sampler
+
+
+class StackedLinear(nn.Module):
+    """K independent `nn.Linear` layers: `weight` [K, out, in], `bias` [K, out], so member k's slice
+    is exactly an `nn.Linear`'s parameters (its state dict loads into the solo network).
+
+    TorchRL's `MultiAgentMLP(share_params=False)` does the same with `vmap` over an agent dim at -2;
+    here the member dim leads every batch (time stays last for the value estimators) and one
+    `baddbmm` does the work."""
+
+    def __init__(self, linears: list[nn.Linear]):
+        super().__init__()
+        self.weight = nn.Parameter(torch.stack([layer.weight.detach() for layer in linears]))
+        self.bias = nn.Parameter(torch.stack([layer.bias.detach() for layer in linears]))
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        members, lead = self.weight.shape[0], x.shape[:-1]
+        out = torch.baddbmm(self.bias.unsqueeze(1), x.reshape(members, -1, x.shape[-1]), self.weight.transpose(1, 2))
+        return out.reshape(*lead, out.shape[-1])
+
+    def extra_repr(self) -> str:
+        k, out_features, in_features = self.weight.shape
+        return f"members={k}, in_features={in_features}, out_features={out_features}"
+
+
+def stack_members(modules: list[nn.Module]) -> nn.Module:
+    """One module computing K independently initialised copies of `modules[0]`'s architecture: every
+    `nn.Linear` becomes a `StackedLinear` of the K copies' layers; parameter-free layers are shared.
+    The result has the same state-dict keys as each copy, with a leading member dim."""
+    if len(modules) == 1:
+        return modules[0]
+    first = modules[0]
+    if isinstance(first, nn.Linear):
+        return StackedLinear(modules)
+    if isinstance(first, nn.LSTM | nn.GRU | nn.RNNBase):
+        raise NotImplementedError("recurrent layers have no stacked form yet")
+    children = dict(first.named_children())
+    if not children:
+        if any(True for _ in first.parameters(recurse=False)):
+            raise NotImplementedError(f"{type(first).__name__} has parameters and no stacked form")
+        return first
+    for name in children:
+        setattr(first, name, stack_members([getattr(m, name) for m in modules]))
+    return first
+
+
+def member_state_dict(module: nn.Module, k: int) -> dict[str, torch.Tensor]:
+    """Member k's state dict of a stacked module: what the same module built for one seed holds."""
+    stacked = {f"{name}.{p}" if name else p for name, m in module.named_modules() if isinstance(m, StackedLinear)
+               for p in ("weight", "bias")}
+    return {key: (t[k] if key in stacked else t).detach().clone() for key, t in module.state_dict().items()}
+
+
+def load_member_state_dict(module: nn.Module, k: int, state: dict[str, torch.Tensor]) -> None:
+    """Writes a one-seed state dict (`member_state_dict`'s form) into member k of a stacked module."""
+    stacked = {f"{name}.{p}" if name else p for name, m in module.named_modules() if isinstance(m, StackedLinear)
+               for p in ("weight", "bias")}
+    with torch.no_grad():
+        for key, t in module.state_dict(keep_vars=True).items():
+            (t[k] if key in stacked else t).copy_(state[key])
+
+
+def member_loss(loss: torch.Tensor, members: int) -> torch.Tensor:
+    """Per-member means of an unreduced loss laid out member-major ([members * ..., ...] -> [members]).
+    Their sum is what is minimised: each member's gradient is then its solo gradient."""
+    return loss.reshape(members, -1).mean(-1)
+
+
+def clip_grad_norm_per_member(params: list[torch.Tensor], max_norm: float, members: int) -> torch.Tensor:
+    """`torch.nn.utils.clip_grad_norm_` for each member separately (stacked parameters, member dim
+    first): each member's gradient is scaled by min(1, max_norm / (its norm + 1e-6)), as torch
+    scales one network's. Returns the members' norms before clipping."""
+    grads = [p.grad for p in params if p.grad is not None]
+    if members == 1:  # torch's own: bitwise what one network's run did before the seed dimension
+        return torch.nn.utils.clip_grad_norm_(params, max_norm).reshape(1)
+    norms = torch.stack([torch.linalg.vector_norm(g.reshape(members, -1), dim=1) for g in grads])
+    total = torch.linalg.vector_norm(norms, dim=0)
+    scale = (max_norm / (total + 1e-6)).clamp(max=1.0)
+    for g in grads:
+        g.mul_(scale.reshape(members, *([1] * (g.dim() - 1))))
+    return total
+
+
+class MemberSampler(Sampler):
+    """Uniform replay draws for K members over a storage laid out [time, member]: each member draws
+    its own `batch_size / K` time indices (independent draws, not one index set shared by all
+    members) and reads only its own column. The sample is member-major ([K * B]).
+
+    TorchRL's `RandomSampler` draws flat indices over the whole storage, which would mix members."""
+
+    def __init__(self, members: int):
+        super().__init__()
+        self.members = members
+        self._member_index: torch.Tensor | None = None
+
+    def sample(self, storage, batch_size: int) -> tuple[Any, dict]:
+        if len(storage) == 0:
+            raise RuntimeError("Cannot sample from an empty storage.")
+        per_member = batch_size // self.members
+        filled = len(storage) // self.members
+        time_index = torch.randint(0, filled, (self.members, per_member), generator=storage._rng).reshape(-1)
+        if self._member_index is None or self._member_index.numel() != time_index.numel():
+            self._member_index = torch.arange(self.members).repeat_interleave(per_member)
+        return (time_index, self._member_index), {}
+
+    def _empty(self):
+        pass
+
+    def dumps(self, path):
+        ...
+
+    def loads(self, path):
+        ...
+
+    def state_dict(self) -> dict[str, Any]:
+        return {}
+
+    def load_state_dict(self, state_dict: dict[str, Any]) -> None:
+        return
+
+
+def build_members(make: Callable[[], nn.Module], seeds: list[int] | None) -> nn.Module:
+    """`make()` once (one member: from the global RNG, as a one-seed run always did), or once per
+    member seed with torch's RNG seeded by it, stacked: member k's initial weights are those a
+    one-seed run with seed `seeds[k]` starts from, whatever the other members are."""
+    if seeds is None or len(seeds) == 1:
+        return make()
+    copies = []
+    for seed in seeds:
+        with torch.random.fork_rng():
+            torch.manual_seed(seed)
+            copies.append(make())
+    return stack_members(copies)
+
+
+def split_member_draw(draw, members: int, updates: int) -> tuple:
+    """One replay draw of `members x updates x batch` rows (member-major) as `updates` minibatches,
+    each holding every member's own rows. Split only when there are several (each split of a
+    TensorDict costs ~30 us)."""
+    if updates == 1:
+        return (draw,)
+    return tuple(part.reshape(-1) for part in draw.reshape(members, updates, -1).unbind(1))

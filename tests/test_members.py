@@ -1,0 +1,192 @@
+"""Several seeds in one process (`num_seeds`): members are independent agents, each exactly what its
+own network, batch and gradient make it, with a complete run directory of its own."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import pytest
+import torch
+from tensordict import TensorDict
+
+from conftest import ROOT, SMALL, compose_config
+from rlpipe.envs import make_env
+from rlpipe.members import StackedLinear, member_state_dict
+from rlpipe.run_outputs import load_checkpoint, read_metrics
+from rlpipe.trainer import make_update, train
+
+A2C_SMALL = [o for o in SMALL if not o.startswith("algo.")] + ["algo=a2c", "env=cartpole", "trainer.iterations=30",
+                                                              "trainer.eval_every=10", "trainer.log_every=5",
+                                                              "algo.num_steps=8", "env.num_envs=2"]
+DROP = ("wall_time_s", "iterations_per_s")
+
+
+def _rows(path):
+    return [{k: v for k, v in r.items() if k not in DROP} for r in read_metrics(path)]
+
+
+def _agents(overrides, seeds):
+    from hydra.utils import get_method
+
+    cfg = compose_config(overrides)
+    env = make_env(cfg.env, train=True, seed=0)
+    build = get_method(cfg.algo.builder)
+    torch.manual_seed(0)
+    stacked = build(cfg.algo, env, total_updates=10, seeds=seeds)
+    solo = build(cfg.algo, env, total_updates=10)
+    return cfg, env, stacked, solo
+
+
+def _load_member(solo, stacked, k, members):
+    """Member k's networks and target networks (every tensor of the loss with a leading member dim)."""
+    own = solo.loss.state_dict()
+    sliced = {key: (t[k] if t.shape[:1] == (members,) and t.shape[1:] == own[key].shape else t)
+              for key, t in stacked.loss.state_dict().items()}
+    solo.loss.load_state_dict(sliced)
+
+
+def _transitions(n: int, obs: int, actions: int, seed: int) -> TensorDict:
+    g = torch.Generator().manual_seed(seed)
+    done = torch.rand(n, 1, generator=g) < 0.1
+    return TensorDict({
+        "observation": torch.randn(n, obs, generator=g), "action": torch.randint(0, actions, (n,), generator=g),
+        "next": {"observation": torch.randn(n, obs, generator=g), "reward": torch.randn(n, 1, generator=g),
+                 "terminated": done, "done": done.clone(), "truncated": torch.zeros(n, 1, dtype=torch.bool)},
+    }, [n])
+
+
+def _grads(agent):
+    return [p.grad.clone() for p in agent.loss.parameters()]
+
+
+def _dqn_rows(members, per_member, obs, actions):
+    data = _transitions(members * per_member, obs, actions, seed=7)
+    data["next", "reward"][per_member:2 * per_member] *= 100  # member 1's gradient is far larger than the others'
+    return data
+
+
+def _a2c_segments(members, per_member, obs, actions):
+    n, steps = 2, per_member // 2
+    data = _transitions(members * per_member, obs, actions, seed=3).reshape(members * n, steps)  # member-major
+    data["next", "reward"][n:2 * n] *= 50
+    return data
+
+
+@pytest.mark.parametrize("overrides,make_batch", [
+    (["algo=dqn", "env=mountaincar"], _dqn_rows),
+    (["algo=dqn", "env=cartpole", "algo.max_grad_norm=0.01"], _dqn_rows),  # clipping binds: per member
+    (["algo=a2c", "env=cartpole", "algo.max_grad_norm=0.05", "env.num_envs=2"], _a2c_segments),
+])
+def test_a_members_update_equals_the_one_network_update_on_its_rows(overrides, make_batch):
+    """Gradient (clipped where configured), loss and Adam step of member k on its rows of one batch
+    are those of a one-seed agent with member k's weights on the same rows."""
+    members, per_member = 3, 32
+    cfg, env, stacked, solo = _agents(overrides, seeds=[0, 1, 2])
+    obs, actions = int(env.observation_spec["observation"].shape[-1]), int(env.action_spec.space.n)
+    data = make_batch(members, per_member, obs, actions)
+    rows = data.shape[0] // members
+    before = {k: v.clone() for k, v in stacked.loss.state_dict().items()}
+    losses = make_update(stacked, compile=False)(data)
+    assert losses.shape == (members,)
+    stacked_grads, after = _grads(stacked), {k: v.clone() for k, v in stacked.loss.state_dict().items()}
+    for k in range(members):
+        stacked.loss.load_state_dict(before)
+        _load_member(solo, stacked, k, members)
+        solo.optimizer.state.clear()  # fresh Adam moments, as the stacked optimizer's first step had
+        loss = make_update(solo, compile=False)(data[k * rows:(k + 1) * rows])
+        torch.testing.assert_close(loss, losses[k:k + 1], rtol=1e-5, atol=1e-6)
+        for g_stacked, g_solo in zip(stacked_grads, _grads(solo), strict=True):
+            torch.testing.assert_close(g_stacked[k], g_solo, rtol=1e-5, atol=1e-7)
+        for key, value in solo.loss.state_dict().items():
+            if after[key].shape[:1] == (members,) and after[key].shape[1:] == value.shape:
+                torch.testing.assert_close(after[key][k], value, rtol=1e-5, atol=1e-6, msg=key)
+
+
+def test_members_start_from_their_own_seeds_initial_weights():
+    from rlpipe.algos.dqn import make_agent
+
+    cfg = compose_config(["algo=dqn"])
+    env = make_env(cfg.env, train=True, seed=0)
+    stacked = make_agent(cfg.algo, env, total_updates=1, seeds=[4, 9])
+    assert any(isinstance(m, StackedLinear) for m in stacked.policy.modules())
+    for k, seed in enumerate([4, 9]):
+        torch.manual_seed(seed)
+        solo = make_agent(cfg.algo, env, total_updates=1)
+        mine = member_state_dict(stacked.policy, k)
+        assert mine.keys() == solo.policy.state_dict().keys()
+        assert all(torch.equal(mine[key], v) for key, v in solo.policy.state_dict().items())
+
+
+@pytest.mark.parametrize("overrides", [SMALL, A2C_SMALL])
+def test_changing_one_members_seed_leaves_the_others_rows_unchanged(tmp_path, overrides):
+    cfg = compose_config(overrides)
+    train(cfg, tmp_path / "a", member_seeds=[0, 1, 2])
+    train(cfg, tmp_path / "b", member_seeds=[0, 5, 2])
+    for seed in (0, 2):
+        a = _rows(tmp_path / "a" / f"seed_{seed}" / "metrics.csv")
+        assert a == _rows(tmp_path / "b" / f"seed_{seed}" / "metrics.csv") and len(a) > 3
+    assert _rows(tmp_path / "a" / "seed_1" / "metrics.csv") != _rows(tmp_path / "b" / "seed_5" / "metrics.csv")
+    # Not one agent logged three times: the members learn different things.
+    losses = [[r["loss"] for r in _rows(tmp_path / "a" / f"seed_{s}" / "metrics.csv")][1:] for s in (0, 1, 2)]
+    assert losses[0] != losses[1] != losses[2]
+
+
+def test_a_several_seed_run_leaves_a_complete_run_dir_per_member(tmp_path):
+    run = tmp_path / "run"
+    proc = subprocess.run([sys.executable, str(ROOT / "src" / "train.py"), *SMALL, "num_seeds=3", "seed=10",
+                           f"hydra.run.dir={run}"], cwd=tmp_path, capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    assert "3 members (seeds 10..12)" in proc.stdout
+    overall = json.loads((run / "run_summary.json").read_text())
+    assert overall["seeds"] == [10, 11, 12] and set(overall["members"]) == {"10", "11", "12"}
+    for seed in (10, 11, 12):
+        member = run / f"seed_{seed}"
+        for name in ("config.yaml", "metrics.csv", "training_curve.png", "best_policy.pt", "summary.json"):
+            assert (member / name).is_file(), (seed, name)
+        summary = json.loads((member / "summary.json").read_text())
+        assert summary["seed"] == seed and summary["frames"] == 200 + 300 * 4
+        assert f"seed: {seed}" in (member / "config.yaml").read_text()
+        assert "num_seeds: 1" in (member / "config.yaml").read_text()
+        rows = read_metrics(member / "metrics.csv")
+        assert rows[-1]["iteration"] == 300 and rows[-1]["frames"] == 200 + 300 * 4
+        best = load_checkpoint(member / "best_policy.pt")
+        assert best["iteration"] == summary["best_eval_iteration"]
+    # Tools work on a member and on the whole run.
+    ev = subprocess.run([sys.executable, str(ROOT / "src" / "evaluate.py"), f"run={run}/seed_11", "checkpoint=best",
+                         "episodes=3"], cwd=tmp_path, capture_output=True, text=True, timeout=300)
+    assert ev.returncode == 0, ev.stderr
+    report = subprocess.run([sys.executable, str(ROOT / "src" / "report.py"), str(run)], cwd=tmp_path,
+                            capture_output=True, text=True, timeout=300)
+    assert report.returncode == 0, report.stderr
+    assert "| 3 |" in (run / "report.md").read_text() and (run / "report.png").is_file()
+    plot = subprocess.run([sys.executable, str(ROOT / "src" / "plot.py"), f"run={run}"], cwd=tmp_path,
+                          capture_output=True, text=True, timeout=300)
+    assert plot.returncode == 0 and (run / "training_curves.png").is_file(), plot.stderr
+
+
+def test_a_several_seed_run_resumes_exactly(tmp_path):
+    base = [*SMALL, "num_seeds=2", "trainer.iterations=160", "trainer.checkpoint_every=40", "trainer.eval_every=40",
+            "trainer.log_every=20"]
+    cfg = compose_config(base)
+    train(cfg, tmp_path / "whole")
+    train(cfg, tmp_path / "cut")
+    for later in sorted((tmp_path / "cut" / "checkpoints").glob("iter_*.pt"))[1:]:
+        later.unlink()
+    resumed = train(cfg, tmp_path / "cut", resume=True)
+    assert resumed["seeds"] == [0, 1]
+    for seed in (0, 1):
+        assert _rows(tmp_path / "whole" / f"seed_{seed}" / "metrics.csv") == \
+            _rows(tmp_path / "cut" / f"seed_{seed}" / "metrics.csv")
+
+
+def test_several_seeds_refuse_what_they_cannot_do_in_one_line(tmp_path):
+    from rlpipe.agent import ConfigError
+
+    with pytest.raises(ConfigError, match="num_seeds=2 .* collector.num_workers=1"):
+        train(compose_config([*SMALL, "num_seeds=2", "collector.num_workers=2"]), tmp_path / "a")
+    with pytest.raises(ConfigError, match="algo.actor.network=gru trains one seed per process"):
+        train(compose_config([*A2C_SMALL, "num_seeds=2", "algo.actor.network=gru"]), tmp_path / "b")
+    with pytest.raises(ConfigError, match="num_seeds=0"):
+        train(compose_config([*SMALL, "num_seeds=0"]), tmp_path / "c")
