@@ -20,6 +20,7 @@ from collections.abc import Callable
 from typing import Any
 
 import torch
+from tensordict.nn import TensorDictModuleBase
 from torch import nn
 from torchrl.data.replay_buffers.samplers import Sampler
 
@@ -30,7 +31,8 @@ class StackedLinear(nn.Module):
 
     TorchRL's `MultiAgentMLP(share_params=False)` does the same with `vmap` over an agent dim at -2;
     here the member dim leads every batch (time stays last for the value estimators) and one
-    `baddbmm` does the work."""
+    `baddbmm` does the work. Input [K, M, in] is used as it is; any other member-major input
+    ([K * M, ..., in]) is viewed as [K, -1, in] and back."""
 
     def __init__(self, linears: list[nn.Linear]):
         super().__init__()
@@ -38,34 +40,67 @@ class StackedLinear(nn.Module):
         self.bias = nn.Parameter(torch.stack([layer.bias.detach() for layer in linears]))
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        members, lead = self.weight.shape[0], x.shape[:-1]
+        members = self.weight.shape[0]
+        if x.dim() == 3 and x.shape[0] == members:
+            return torch.baddbmm(self.bias.unsqueeze(1), x, self.weight.transpose(1, 2))
         out = torch.baddbmm(self.bias.unsqueeze(1), x.reshape(members, -1, x.shape[-1]), self.weight.transpose(1, 2))
-        return out.reshape(*lead, out.shape[-1])
+        return out.reshape(*x.shape[:-1], out.shape[-1])
 
     def extra_repr(self) -> str:
         k, out_features, in_features = self.weight.shape
         return f"members={k}, in_features={in_features}, out_features={out_features}"
 
 
-def stack_members(modules: list[nn.Module]) -> nn.Module:
-    """One module computing K independently initialised copies of `modules[0]`'s architecture: every
-    `nn.Linear` becomes a `StackedLinear` of the K copies' layers; parameter-free layers are shared.
-    The result has the same state-dict keys as each copy, with a leading member dim."""
-    if len(modules) == 1:
-        return modules[0]
+class _MemberMajor:
+    """Mixed into a stacked network's own class: its input is viewed as [K, M, in] once and its
+    outputs back once, so the layers inside chain 3-D batched matmuls. (With a view per layer
+    instead, `torch.compile`'s CPU code ran 4x slower than eager here: 9.2 ms against 2.1 ms for a
+    2-100-50-3 forward and backward at K=8.) A class swap, not a wrapper: the state-dict keys stay
+    those of the one-seed network."""
+
+    members: int
+
+    def forward(self, x: torch.Tensor):
+        out = super().forward(x.reshape(self.members, -1, x.shape[-1]))
+        lead = x.shape[:-1]
+        if isinstance(out, tuple):
+            return tuple(o.reshape(*lead, o.shape[-1]) for o in out)
+        return out.reshape(*lead, out.shape[-1])
+
+
+def _stack_layers(modules: list[nn.Module]) -> nn.Module:
     first = modules[0]
     if isinstance(first, nn.Linear):
         return StackedLinear(modules)
-    if isinstance(first, nn.LSTM | nn.GRU | nn.RNNBase):
+    if isinstance(first, nn.RNNBase):
         raise NotImplementedError("recurrent layers have no stacked form yet")
-    children = dict(first.named_children())
-    if not children:
-        if any(True for _ in first.parameters(recurse=False)):
-            raise NotImplementedError(f"{type(first).__name__} has parameters and no stacked form")
-        return first
-    for name in children:
-        setattr(first, name, stack_members([getattr(m, name) for m in modules]))
+    if any(True for _ in first.parameters(recurse=False)):
+        raise NotImplementedError(f"{type(first).__name__} has parameters of its own and no stacked form")
+    for name, _ in first.named_children():
+        setattr(first, name, _stack_layers([getattr(m, name) for m in modules]))
     return first
+
+
+def stack_members(modules: list[nn.Module]) -> nn.Module:
+    """One module computing K independently initialised copies of `modules[0]`'s architecture: every
+    `nn.Linear` becomes a `StackedLinear` of the K copies' layers; parameter-free layers are shared.
+    TensorDict modules and containers keep their structure; each plain network inside them becomes
+    member-major (`_MemberMajor`). The result has the same state-dict keys as each copy, with a
+    leading member dim on every parameter."""
+    if len(modules) == 1:
+        return modules[0]
+    first = modules[0]
+    if isinstance(first, TensorDictModuleBase | nn.ModuleDict | nn.ModuleList):
+        for name, _ in first.named_children():
+            setattr(first, name, stack_members([getattr(m, name) for m in modules]))
+        return first
+    if isinstance(first, nn.Linear):
+        return StackedLinear(modules)
+    network = _stack_layers(modules)
+    cls = type(network)
+    network.__class__ = type(f"MemberMajor{cls.__name__}", (_MemberMajor, cls), {})
+    network.members = len(modules)
+    return network
 
 
 def member_state_dict(module: nn.Module, k: int) -> dict[str, torch.Tensor]:
