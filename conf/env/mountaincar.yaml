@@ -1,9 +1,11 @@
-# Gymnasium MountainCar-v0 through TorchRL's GymEnv (rlpipe/envs.py).
+# Gymnasium MountainCar-v0, stepped in torch (env.backend=torch) or through TorchRL's GymEnv (rlpipe/envs.py).
 defaults:
   - env_schema
   - _self_
 
 name: MountainCar-v0
+backend: torch                # rlpipe/torch_envs.py: Gymnasium's dynamics batched in torch, bitwise equal
+                              # (tests/test_torch_envs.py) and cheaper per step; gymnasium for Gymnasium's own
 max_episode_steps: 200        # gym's TimeLimit; evaluation episodes end here too
 num_envs: 4                   # copies stepped per collector call (4 frames in one TorchRL call)
 truncation_is_terminal: false # true: time-limit ends count as terminal in training (TF-Agents' wrap_env)

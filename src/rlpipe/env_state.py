@@ -17,6 +17,8 @@ import torch
 from tensordict import TensorDict
 from torchrl.envs import EnvBase
 
+from rlpipe.torch_envs import ClassicControlEnv
+
 COUNTERS = ("_elapsed_steps", "_has_reset", "steps_beyond_terminated")  # TimeLimit, OrderEnforcing, CartPole
 
 
@@ -33,8 +35,10 @@ def _layers(gym_env) -> list:
     return layers
 
 
-def snapshot(env: EnvBase) -> list[dict[str, Any]] | None:
+def snapshot(env: EnvBase) -> list[dict[str, Any]] | dict[str, Any] | None:
     """Each copy's state, RNG and counters, or None where an env keeps no plain state."""
+    if isinstance(env.base_env, ClassicControlEnv):  # env.backend=torch: the env saves itself
+        return env.base_env.snapshot()
     copies = []
     for gym_env in _gym_envs(env):
         unwrapped = gym_env.unwrapped
@@ -48,7 +52,10 @@ def snapshot(env: EnvBase) -> list[dict[str, Any]] | None:
     return copies
 
 
-def restore(env: EnvBase, copies: list[dict[str, Any]]) -> None:
+def restore(env: EnvBase, copies: list[dict[str, Any]] | dict[str, Any]) -> None:
+    if isinstance(env.base_env, ClassicControlEnv):
+        env.base_env.restore(copies)
+        return
     for gym_env, saved in zip(_gym_envs(env), copies, strict=True):
         unwrapped = gym_env.unwrapped
         unwrapped.state = saved["state"].numpy().copy()

@@ -13,6 +13,7 @@ from tensordict import TensorDictBase
 from torchrl.envs import Compose, EnvBase, GymEnv, GymWrapper, ObservationNorm, Transform, TransformedEnv
 
 from rlpipe.agent import ConfigError
+from rlpipe.torch_envs import TORCH_ENVS
 
 
 class MountainCarShaping(Transform):
@@ -49,6 +50,18 @@ class TruncationAsTermination(Transform):
     def _step(self, tensordict: TensorDictBase, next_tensordict: TensorDictBase) -> TensorDictBase:
         next_tensordict.set("terminated", next_tensordict.get("terminated") | next_tensordict.get("truncated"))
         return next_tensordict
+
+
+def _base_env(cfg: DictConfig, num_envs: int, render_mode: str | None) -> EnvBase:
+    """`cfg.backend`: torch (rlpipe/torch_envs.py, the same dynamics batched in torch) or gymnasium.
+    Rendering (videos) always goes through Gymnasium."""
+    if cfg.get("backend", "gymnasium") == "torch" and render_mode is None:
+        if cfg.name not in TORCH_ENVS:
+            raise ConfigError(f"env.backend=torch: {cfg.name} has no torch port (those with one: "
+                              f"{', '.join(TORCH_ENVS)}); use env.backend=gymnasium")
+        return TORCH_ENVS[cfg.name](num_envs=num_envs, max_episode_steps=cfg.max_episode_steps,
+                                    **dict(cfg.get("kwargs") or {}))
+    return _gym_env(cfg, num_envs, render_mode)
 
 
 def _gym_env(cfg: DictConfig, num_envs: int, render_mode: str | None) -> EnvBase:
@@ -95,7 +108,7 @@ def make_env(
     """
     num_envs = cfg.num_envs if num_envs is None else num_envs
     seeds = [seed] if isinstance(seed, int) else list(seed)
-    base = _gym_env(cfg, num_envs * len(seeds), render_mode)
+    base = _base_env(cfg, num_envs * len(seeds), render_mode)
     transforms = []
     if train and cfg.get("reward_shaping") is not None:
         transforms.append(instantiate(cfg.reward_shaping))

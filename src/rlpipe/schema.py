@@ -33,6 +33,7 @@ class TrainerConfig:
 @dataclass
 class EnvConfig:
     name: str = MISSING
+    backend: str = "gymnasium"  # or torch: rlpipe/torch_envs.py (MountainCar-v0, CartPole-v1)
     kwargs: dict[str, Any] = field(default_factory=dict)
     max_episode_steps: int = MISSING
     num_envs: int = 1

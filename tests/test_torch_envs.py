@@ -1,0 +1,80 @@
+"""The torch-native classic-control envs (env.backend=torch) step exactly as Gymnasium's."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import torch
+
+from conftest import SMALL, compose_config
+from rlpipe.agent import ConfigError
+from rlpipe.envs import make_env
+from rlpipe.run_outputs import read_metrics
+from rlpipe.torch_envs import TORCH_ENVS
+
+
+@pytest.mark.parametrize("name", sorted(TORCH_ENVS))
+def test_same_seeds_and_actions_give_gymnasiums_steps_and_resets(name):
+    """10,000 random steps of 4 copies, resets included: identical observations, rewards,
+    terminated and truncated, with each copy seeded as Gymnasium seeds an env."""
+    copies, steps, seed = 4, 10_000, 123
+    max_steps = gym.spec(name).max_episode_steps
+    reference = [gym.make(name) for _ in range(copies)]
+    expected_obs = np.stack([e.reset(seed=seed + i)[0] for i, e in enumerate(reference)])
+    env = TORCH_ENVS[name](num_envs=copies, max_episode_steps=max_steps)
+    td = env.reset(seed=seed)
+    assert torch.equal(td["observation"], torch.from_numpy(expected_obs))
+    rng = np.random.default_rng(0)
+    episodes = terminations = 0
+    for _ in range(steps):
+        actions = rng.integers(env.num_actions, size=copies)
+        td["action"] = torch.from_numpy(actions)
+        td, td_next = env.step_and_maybe_reset(td)
+        results = [e.step(int(a)) for e, a in zip(reference, actions, strict=True)]
+        obs = np.stack([r[0] for r in results])
+        assert torch.equal(td["next", "observation"], torch.from_numpy(obs))
+        assert td["next", "reward"].squeeze(-1).tolist() == [float(r[1]) for r in results]
+        assert td["next", "terminated"].squeeze(-1).tolist() == [r[2] for r in results]
+        assert td["next", "truncated"].squeeze(-1).tolist() == [r[3] for r in results]
+        for i, (e, r) in enumerate(zip(reference, results, strict=True)):
+            if r[2] or r[3]:
+                episodes += 1
+                terminations += r[2]
+                obs[i] = e.reset()[0]  # the copy's next episode, from its own generator
+        assert torch.equal(td_next["observation"], torch.from_numpy(obs))
+        td = td_next
+    assert episodes > 20 and (terminations > 0 or name == "MountainCar-v0")  # random MountainCar never arrives
+
+
+def test_env_variants_are_plain_keys():
+    heavy = TORCH_ENVS["MountainCar-v0"](num_envs=2, gravity=0.005)
+    heavy.reset(seed=0)
+    plain = TORCH_ENVS["MountainCar-v0"](num_envs=2)
+    plain.reset(seed=0)
+    push = torch.tensor([2, 2])
+    a = heavy.step(heavy.reset(seed=0).set("action", push))["next", "observation"]
+    b = plain.step(plain.reset(seed=0).set("action", push))["next", "observation"]
+    assert not torch.equal(a, b)
+
+
+@pytest.mark.parametrize("overrides", [[], ["algo=a2c", "env=cartpole"]])
+def test_a_run_on_the_torch_backend_equals_the_gymnasium_run(tmp_path, overrides):
+    """Same seeds, same dynamics: the torch backend trains the same agent, to the last digit."""
+    from rlpipe.trainer import train
+
+    small = [o for o in SMALL if not o.startswith("algo.")] if overrides else SMALL
+    base = [*small, *overrides, "trainer.iterations=150", "trainer.eval_every=50", "trainer.log_every=25"]
+    drop = ("wall_time_s", "iterations_per_s")
+    rows = {}
+    for backend in ("gymnasium", "torch"):
+        train(compose_config([*base, f"env.backend={backend}"]), tmp_path / backend)
+        rows[backend] = [{k: v for k, v in r.items() if k not in drop} for r in read_metrics(tmp_path / backend /
+                                                                                             "metrics.csv")]
+    assert rows["gymnasium"] == rows["torch"] and len(rows["torch"]) > 4
+
+
+def test_a_torch_backend_without_a_port_is_one_line():
+    cfg = compose_config(["algo=a2c", "env=lunarlander_continuous", "env.backend=torch"])
+    with pytest.raises(ConfigError, match="LunarLander-v3 has no torch port"):
+        make_env(cfg.env, train=True, seed=0)
