@@ -2,6 +2,13 @@
 one process, alternating, so that the machine's noise hits both alike.
 
     python benchmarks/throughput.py [--updates 6000] [--repeats 2]
+    python benchmarks/throughput.py --seeds 1 4 8 16 32 [--sb3]     # several seeds in one process
+
+`--seeds`: the defaults with `num_seeds=K` in seed-iterations/s (K x iterations/s: the work of K
+one-seed runs), next to the compute floor at the same K (K bare stacked DQN updates: a 2-100-50-3
+MLP per member with `bmm`, batch 256 each, target forward, MSE, fused Adam; nothing else), the plain
+loop with fused Adam (one seed), and with `--sb3` Stable-Baselines3's DQN on the same recipe (the
+`bench` extra). Each trainer row runs in its own process, so its peak RSS is its own.
 
 Rows: the `algo=dqn env=mountaincar` defaults (4 env copies x 1 step + 1 update per iteration) and
 `experiment=mountaincar_dqn_tutorial` (1 env x 4 steps + 1 update). Each loop runs that config's
@@ -114,10 +121,106 @@ def trainer_loop(cfg, updates: int) -> float:
     cfg.trainer.iterations = cfg.trainer.eval_every = iterations
     with tempfile.TemporaryDirectory() as run:
         train(cfg, Path(run))
-        rows = read_metrics(Path(run) / "metrics.csv")
+        first = Path(run) if cfg.num_seeds == 1 else Path(run) / f"seed_{cfg.seed}"  # every member logs the rate
+        rows = read_metrics(first / "metrics.csv")
     # Per-interval rates once compiled (after a sixth of the run), without the final, evaluated row.
     rates = [r["iterations_per_s"] for r in rows[1:-1] if r["iteration"] > iterations // 6]
     return statistics.median(rates) * cfg.algo.updates_per_batch
+
+
+def floor_update(members: int, iterations: int, batch: int = 256) -> float:
+    """Seconds per iteration of K bare stacked DQN updates (the compute floor)."""
+    torch.manual_seed(0)
+    sizes = [(2, 100), (100, 50), (50, 3)]
+    online = [(torch.randn(members, o, i) * 0.1, torch.zeros(members, o)) for i, o in sizes]
+    params = [t.requires_grad_() for layer in online for t in layer]
+    target = [(w.detach().clone(), b.detach().clone()) for w, b in online]
+    optimizer = torch.optim.Adam(params, lr=5e-4, fused=True)
+    obs, nxt = torch.randn(members, batch, 2), torch.randn(members, batch, 2)
+    act, rew = torch.randint(0, 3, (members, batch, 1)), torch.randn(members, batch)
+    term = torch.rand(members, batch) < 0.05
+
+    def q(x, layers):
+        for j, (w, b) in enumerate(layers):
+            x = torch.baddbmm(b.unsqueeze(1), x, w.transpose(1, 2))
+            x = torch.relu(x) if j < len(layers) - 1 else x
+        return x
+
+    def step():
+        with torch.no_grad():
+            y = rew + (~term) * q(nxt, target).max(-1).values
+        loss = ((q(obs, online).gather(-1, act).squeeze(-1) - y) ** 2).mean(-1).sum()
+        optimizer.zero_grad()
+        loss.backward()
+        optimizer.step()
+
+    for _ in range(50):
+        step()
+    start = time.perf_counter()
+    for _ in range(iterations):
+        step()
+    return (time.perf_counter() - start) / iterations
+
+
+def sb3_rate(updates: int, seed: int = 0) -> float:
+    """SB3 2.9.2's DQN on the defaults' recipe (4 envs x 1 step + 1 update of 256, 100k buffer,
+    2-100-50-3, lr 5e-4, undiscounted, the same shaping, target every 1000 updates), timed after
+    its random warm-up: updates per second."""
+    from stable_baselines3 import DQN
+    from stable_baselines3.common.callbacks import BaseCallback
+    from stable_baselines3.common.env_util import make_vec_env
+
+    class Shaped(gym.RewardWrapper):
+        def reward(self, reward):
+            position, velocity = self.unwrapped.state
+            return reward + 0.1 * (position + 1.2) + 0.1 * abs(velocity)
+
+    class Clock(BaseCallback):
+        def _on_step(self):
+            if self.num_timesteps == 10_000 + 4 * 200:  # past learning_starts and SB3's own warm-up
+                self.start = time.perf_counter()
+            return True
+
+    env = make_vec_env("MountainCar-v0", n_envs=4, seed=seed, wrapper_class=Shaped)
+    model = DQN("MlpPolicy", env, learning_rate=5e-4, buffer_size=100_000, learning_starts=10_000, batch_size=256,
+                gamma=1.0, train_freq=1, gradient_steps=1, target_update_interval=4000, exploration_fraction=0.01,
+                exploration_initial_eps=0.109, exploration_final_eps=0.109, policy_kwargs={"net_arch": [100, 50]},
+                seed=seed, device="cpu")
+    clock = Clock()
+    model.learn(total_timesteps=10_000 + 4 * 200 + 4 * updates, callback=clock)
+    return updates / (time.perf_counter() - clock.start)
+
+
+def one_trainer_row(members: int, updates: int) -> None:
+    """Runs in a child process: prints seed-iterations/s and this process's peak RSS (MB)."""
+    import resource
+
+    from conftest import compose_config
+
+    torch.set_num_threads(1)
+    rate = trainer_loop(compose_config([*SETTINGS, f"num_seeds={members}"]), updates)
+    print(f"RESULT {members * rate} {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}")
+
+
+def seeds_table(seeds: list[int], updates: int, with_sb3: bool) -> None:
+    import subprocess
+
+    from conftest import compose_config
+
+    cfg = compose_config(SETTINGS)
+    plain = plain_loop(updates, 4, 4, 1, final_epsilon(cfg), fused=True)
+    print(f"plain loop, fused Adam (one seed): {plain:.0f} it/s")
+    if with_sb3:
+        print(f"SB3 2.9.2 DQN (one seed): {sb3_rate(updates):.0f} updates/s")
+    print("| num_seeds K | seed-iterations/s | / plain loop (fused) | compute floor, member-updates/s | / floor | "
+          "peak RSS (MB) |")
+    print("|---|---|---|---|---|---|")
+    for k in seeds:
+        floor = k / floor_update(k, max(100, 2000 // k))
+        out = subprocess.run([sys.executable, __file__, "--one", str(k), "--updates", str(updates)],
+                             capture_output=True, text=True, check=True).stdout
+        rate, rss = (float(x) for x in out.split("RESULT")[-1].split())
+        print(f"| {k} | {rate:.0f} | {rate / plain:.2f} | {floor:.0f} | {rate / floor:.2f} | {rss:.0f} |", flush=True)
 
 
 def main() -> None:
@@ -129,8 +232,15 @@ def main() -> None:
     parser.add_argument("--also", nargs="*", default=[], metavar="OVERRIDES",
                         help='more rows, each one quoted string of overrides, e.g. "env.num_envs=32 '
                              'algo.frames_per_batch=32 algo.updates_per_batch=8" (the run length is --updates)')
+    parser.add_argument("--seeds", type=int, nargs="*", help="the several-seeds table for these num_seeds")
+    parser.add_argument("--sb3", action="store_true", help="with --seeds: add SB3's DQN (the bench extra)")
+    parser.add_argument("--one", type=int, help=argparse.SUPPRESS)
     args = parser.parse_args()
     torch.set_num_threads(1)
+    if args.one is not None:
+        return one_trainer_row(args.one, args.updates)
+    if args.seeds:
+        return seeds_table(args.seeds, args.updates, args.sb3)
     rows = {"defaults (algo=dqn env=mountaincar)": [], "experiment=mountaincar_dqn_tutorial":
             ["experiment=mountaincar_dqn_tutorial"], **{row: row.split() for row in args.also}}
     print("| config | copies x steps, updates | trainer (compile) | trainer (eager) | plain loop | "

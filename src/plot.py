@@ -2,7 +2,8 @@
 
 A run directory gives its training_curve.png again (the random policy's return as a line, from
 summary.json when the run has finished); a directory of runs gives one figure with one curve per
-run, labelled by the run's Hydra overrides. Options: conf/plot.yaml.
+run, labelled by the run's Hydra overrides; a run of several seeds (`num_seeds`) gives its members'
+mean with a band from the lowest to the highest member. Options: conf/plot.yaml.
 """
 
 from __future__ import annotations
@@ -39,8 +40,10 @@ def main(cfg: DictConfig) -> None:
     baseline = json.loads(summary.read_text())["random_policy_return"] if len(runs) == 1 and summary.is_file() else None
     png = Path(cfg.out) if cfg.out else root / ("training_curve.png" if len(runs) == 1 else "training_curves.png")
     title = f"Training Progress ({first.env.name})" if first is not None else "Training Progress"
+    members = (root / "run_summary.json").is_file()  # one run of several seeds: their mean and spread
     plot_curves({label(r, root): r / "metrics.csv" for r in runs}, png, title=title, baseline=baseline, x=cfg.x,
-                ylim=first.env.get("plot_ylim") if first is not None else None)
+                ylim=first.env.get("plot_ylim") if first is not None else None,
+                band=f"{len(runs)} seeds" if members else None)
     print(f"{len(runs)} run(s) -> {png}")
 
 

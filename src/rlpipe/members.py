@@ -141,26 +141,29 @@ def clip_grad_norm_per_member(params: list[torch.Tensor], max_norm: float, membe
 
 
 class MemberSampler(Sampler):
-    """Uniform replay draws for K members over a storage laid out [time, member]: each member draws
-    its own `batch_size / K` time indices (independent draws, not one index set shared by all
-    members) and reads only its own column. The sample is member-major ([K * B]).
+    """Uniform replay draws for K members over a 1-D storage that each extend fills with one
+    member-major batch: `rows` transitions of member 0, then `rows` of member 1, ... So member k's
+    t-th transition sits at (t // rows) * K * rows + k * rows + t % rows. Each member draws its own
+    `batch_size / K` time indices (independent draws, not one index set shared by all members) and
+    reads only its own transitions; the sample is member-major ([K * B]).
 
-    TorchRL's `RandomSampler` draws flat indices over the whole storage, which would mix members."""
+    TorchRL's `RandomSampler` draws over the whole storage, which would mix members. A 2-D
+    [time, member] storage would do too, but TensorDict's indexing with a pair of index tensors
+    cost 2.5x a flat index here (713 us against 286 us for K=8 draws of 256), and interleaving the
+    members in a 1-D storage costs a transposed copy of every batch (~0.35 ms)."""
 
-    def __init__(self, members: int):
+    def __init__(self, members: int, rows: int):
         super().__init__()
-        self.members = members
-        self._member_index: torch.Tensor | None = None
+        self.members, self.rows = members, rows
+        self._offsets = (torch.arange(members) * rows).unsqueeze(1)
 
     def sample(self, storage, batch_size: int) -> tuple[Any, dict]:
         if len(storage) == 0:
             raise RuntimeError("Cannot sample from an empty storage.")
-        per_member = batch_size // self.members
         filled = len(storage) // self.members
-        time_index = torch.randint(0, filled, (self.members, per_member), generator=storage._rng).reshape(-1)
-        if self._member_index is None or self._member_index.numel() != time_index.numel():
-            self._member_index = torch.arange(self.members).repeat_interleave(per_member)
-        return (time_index, self._member_index), {}
+        t = torch.randint(0, filled, (self.members, batch_size // self.members), generator=storage._rng)
+        block, within = t // self.rows, t % self.rows
+        return (block * (self.members * self.rows) + self._offsets + within).reshape(-1), {}
 
     def _empty(self):
         pass

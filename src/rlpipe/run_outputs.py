@@ -113,18 +113,31 @@ def plot_curve(metrics_csv: Path, png: Path, *, title: str, ylim: list[float] | 
 
 
 def plot_curves(curves: dict[str, Path], png: Path, *, title: str, ylim: list[float] | None = None,
-                baseline: float | None = None, x: str = "iteration") -> None:
+                baseline: float | None = None, x: str = "iteration", band: str | None = None) -> None:
     """One line of eval return per metrics CSV (a run, or each run of a sweep) against `x`
-    (iteration or frames)."""
+    (iteration or frames). `band` (a label): the curves are one run's members, logged at the same
+    iterations; drawn as their mean with a band from the lowest to the highest, members faint."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(7, 4.2))
+    columns = []
     for label, metrics_csv in curves.items():
         rows = [r for r in read_metrics(metrics_csv) if r["eval_return_mean"] is not None]
-        ax.plot([r[x] for r in rows], [r["eval_return_mean"] for r in rows], label=label)
+        columns.append(([r[x] for r in rows], [r["eval_return_mean"] for r in rows]))
+        if band is None:
+            ax.plot(*columns[-1], label=label)
+        else:
+            ax.plot(*columns[-1], color="grey", alpha=0.3, linewidth=0.8)
+    if band is not None:
+        length = min(len(c[1]) for c in columns)
+        ys = [[c[1][i] for c in columns] for i in range(length)]
+        xs = columns[0][0][:length]
+        (line,) = ax.plot(xs, [sum(y) / len(y) for y in ys], label=f"{band}: mean of {len(columns)}")
+        ax.fill_between(xs, [min(y) for y in ys], [max(y) for y in ys], color=line.get_color(), alpha=0.25,
+                        label="lowest to highest member")
     if baseline is not None and math.isfinite(baseline):
         ax.axhline(baseline, color="grey", linestyle="--", label="random policy")
     ax.set(xlabel="Iterations" if x == "iteration" else "Frames", ylabel="Average Return", title=title)

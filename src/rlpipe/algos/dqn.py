@@ -67,22 +67,22 @@ def make_agent(cfg: DictConfig, env: EnvBase, total_updates: int, seeds: list[in
         schedules.append(torch.optim.lr_scheduler.LinearLR(optimizer, 1.0, cfg.lr_end_factor, total_updates))
 
     # One draw per iteration holds all of its updates' minibatches (the trainer chunks it). Several
-    # members share one buffer laid out [time, member]: each writes and draws only its own column.
+    # members share one buffer, each batch stored member-major: each writes and draws only its own.
     draw_size = cfg.batch_size * cfg.updates_per_batch * members
-    if members == 1:
-        replay_buffer = TensorDictReplayBuffer(storage=LazyTensorStorage(cfg.buffer_size), batch_size=draw_size)
-    else:
-        replay_buffer = TensorDictReplayBuffer(storage=LazyTensorStorage(cfg.buffer_size * members, ndim=2),
-                                               sampler=MemberSampler(members), batch_size=draw_size)
-
-    def store(batch):  # what the buffer keeps, laid out as its storage is: [frames] or [member, frames]
-        kept = batch.select(*_STORED_KEYS)
-        return kept.reshape(members, -1) if members > 1 else kept.reshape(-1)
+    if members > 1 and cfg.buffer_size % cfg.frames_per_batch:
+        raise ConfigError(f"algo.buffer_size={cfg.buffer_size} must be a multiple of algo.frames_per_batch="
+                          f"{cfg.frames_per_batch} with several seeds (each member's batches fill whole blocks)")
+    replay_buffer = TensorDictReplayBuffer(
+        storage=LazyTensorStorage(cfg.buffer_size * members), batch_size=draw_size,
+        sampler=MemberSampler(members, rows=cfg.frames_per_batch) if members > 1 else None)
 
     def metrics() -> dict[str, float]:
         # Probability that the collector acts uniformly at random (the schedule plus any floor).
         eps = float(exploration.eps)
         return {"epsilon": eps + (1.0 - eps) * floor}
+
+    def store(batch):  # what the buffer keeps, in collection order (member-major)
+        return batch.select(*_STORED_KEYS).reshape(-1)
 
     return Agent(
         policy=q_actor, collect_policy=collect_policy, loss=loss, optimizer=optimizer,
