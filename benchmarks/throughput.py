@@ -128,9 +128,10 @@ def trainer_loop(cfg, updates: int) -> float:
     return statistics.median(rates) * cfg.algo.updates_per_batch
 
 
-def floor_update(members: int, iterations: int, batch: int = 256) -> float:
+def floor_update(members: int, iterations: int, batch: int = 256, device: str = "cpu") -> float:
     """Seconds per iteration of K bare stacked DQN updates (the compute floor)."""
     torch.manual_seed(0)
+    torch.set_default_device(device)
     sizes = [(2, 100), (100, 50), (50, 3)]
     online = [(torch.randn(members, o, i) * 0.1, torch.zeros(members, o)) for i, o in sizes]
     params = [t.requires_grad_() for layer in online for t in layer]
@@ -156,9 +157,13 @@ def floor_update(members: int, iterations: int, batch: int = 256) -> float:
 
     for _ in range(50):
         step()
+    sync = torch.cuda.synchronize if device.startswith("cuda") else (lambda: None)
+    sync()
     start = time.perf_counter()
     for _ in range(iterations):
         step()
+    sync()
+    torch.set_default_device("cpu")
     return (time.perf_counter() - start) / iterations
 
 
@@ -191,18 +196,18 @@ def sb3_rate(updates: int, seed: int = 0) -> float:
     return updates / (time.perf_counter() - clock.start)
 
 
-def one_trainer_row(members: int, updates: int) -> None:
+def one_trainer_row(members: int, updates: int, device: str = "cpu") -> None:
     """Runs in a child process: prints seed-iterations/s and this process's peak RSS (MB)."""
     import resource
 
     from conftest import compose_config
 
     torch.set_num_threads(1)
-    rate = trainer_loop(compose_config([*SETTINGS, f"num_seeds={members}"]), updates)
+    rate = trainer_loop(compose_config([*SETTINGS, f"num_seeds={members}", f"device={device}"]), updates)
     print(f"RESULT {members * rate} {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}")
 
 
-def seeds_table(seeds: list[int], updates: int, with_sb3: bool) -> None:
+def seeds_table(seeds: list[int], updates: int, with_sb3: bool, device: str = "cpu") -> None:
     import subprocess
 
     from conftest import compose_config
@@ -216,8 +221,8 @@ def seeds_table(seeds: list[int], updates: int, with_sb3: bool) -> None:
           "peak RSS (MB) |")
     print("|---|---|---|---|---|---|")
     for k in seeds:
-        floor = k / floor_update(k, max(100, 2000 // k))
-        out = subprocess.run([sys.executable, __file__, "--one", str(k), "--updates", str(updates)],
+        floor = k / floor_update(k, max(100, 2000 // k), device=device)
+        out = subprocess.run([sys.executable, __file__, "--one", str(k), "--updates", str(updates), "--device", device],
                              capture_output=True, text=True, check=True).stdout
         rate, rss = (float(x) for x in out.split("RESULT")[-1].split())
         print(f"| {k} | {rate:.0f} | {rate / plain:.2f} | {floor:.0f} | {rate / floor:.2f} | {rss:.0f} |", flush=True)
@@ -234,13 +239,14 @@ def main() -> None:
                              'algo.frames_per_batch=32 algo.updates_per_batch=8" (the run length is --updates)')
     parser.add_argument("--seeds", type=int, nargs="*", help="the several-seeds table for these num_seeds")
     parser.add_argument("--sb3", action="store_true", help="with --seeds: add SB3's DQN (the bench extra)")
+    parser.add_argument("--device", default="cpu", help="with --seeds: the trainer's and the floor's device")
     parser.add_argument("--one", type=int, help=argparse.SUPPRESS)
     args = parser.parse_args()
     torch.set_num_threads(1)
     if args.one is not None:
-        return one_trainer_row(args.one, args.updates)
+        return one_trainer_row(args.one, args.updates, args.device)
     if args.seeds:
-        return seeds_table(args.seeds, args.updates, args.sb3)
+        return seeds_table(args.seeds, args.updates, args.sb3, args.device)
     rows = {"defaults (algo=dqn env=mountaincar)": [], "experiment=mountaincar_dqn_tutorial":
             ["experiment=mountaincar_dqn_tutorial"], **{row: row.split() for row in args.also}}
     print("| config | copies x steps, updates | trainer (compile) | trainer (eager) | plain loop | "

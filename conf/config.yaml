@@ -12,6 +12,7 @@ defaults:
 
 seed: 0
 num_seeds: 1           # K independent agents in one process, seeds seed .. seed+K-1 (outputs in seed_<s>/)
+device: cpu            # networks, loss, replay storage, torch-native envs (Gymnasium envs stay on the CPU)
 resume: null           # a run directory: continue it from its latest checkpoint (with its own config)
 
 trainer:               # rlpipe/trainer.py

@@ -17,6 +17,22 @@ def _need(ok: bool, key: str, value, allowed: str) -> None:
         raise ConfigError(f"{key}={value!r} is out of range: it must be {allowed}")
 
 
+def check_device(name: str) -> None:
+    import torch
+
+    try:
+        device = torch.device(name)
+    except (RuntimeError, TypeError):
+        raise ConfigError(f"device={name!r} is not a torch device: use cpu, cuda or cuda:<index>") from None
+    if device.type == "cuda" and not torch.cuda.is_available():
+        raise ConfigError(f"device={name}: this machine has no CUDA device (torch.cuda.is_available() is False; "
+                          f"torch {torch.__version__}); use device=cpu")
+    if device.type == "cuda" and device.index is not None and device.index >= torch.cuda.device_count():
+        raise ConfigError(f"device={name}: this machine has {torch.cuda.device_count()} CUDA device(s)")
+    if device.type not in ("cpu", "cuda"):
+        raise ConfigError(f"device={name}: only cpu and cuda are supported")
+
+
 def check_config(cfg: DictConfig) -> None:
     t, algo, env = cfg.trainer, cfg.algo, cfg.env
     for key in ("iterations", "eval_every", "eval_episodes", "final_eval_episodes", "log_every", "checkpoint_every"):
@@ -25,6 +41,7 @@ def check_config(cfg: DictConfig) -> None:
         _need(int(t.video_every) >= 1, "trainer.video_every", t.video_every, "an integer >= 1 or null")
     _need(t.final_policy in ("best_eval", "last"), "trainer.final_policy", t.final_policy, "best_eval or last")
     _need(int(env.num_envs) >= 1, "env.num_envs", env.num_envs, "an integer >= 1")
+    check_device(cfg.get("device", "cpu"))
     _need(int(cfg.get("num_seeds", 1)) >= 1, "num_seeds", cfg.get("num_seeds"), "an integer >= 1")
     if cfg.get("num_seeds", 1) > 1 and ("ray_address" in cfg.collector or cfg.collector.get("num_workers", 1) > 1):
         raise ConfigError(f"num_seeds={cfg.num_seeds} steps every member's env copies in this process for now: "

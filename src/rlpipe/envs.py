@@ -10,7 +10,16 @@ import torch
 from hydra.utils import instantiate
 from omegaconf import DictConfig
 from tensordict import TensorDictBase
-from torchrl.envs import Compose, EnvBase, GymEnv, GymWrapper, ObservationNorm, Transform, TransformedEnv
+from torchrl.envs import (
+    Compose,
+    DeviceCastTransform,
+    EnvBase,
+    GymEnv,
+    GymWrapper,
+    ObservationNorm,
+    Transform,
+    TransformedEnv,
+)
 
 from rlpipe.agent import ConfigError
 from rlpipe.torch_envs import TORCH_ENVS
@@ -52,7 +61,7 @@ class TruncationAsTermination(Transform):
         return next_tensordict
 
 
-def _base_env(cfg: DictConfig, num_envs: int, render_mode: str | None) -> EnvBase:
+def _base_env(cfg: DictConfig, num_envs: int, render_mode: str | None, device: torch.device | None) -> EnvBase:
     """`cfg.backend`: torch (rlpipe/torch_envs.py, the same dynamics batched in torch) or gymnasium.
     Rendering (videos) always goes through Gymnasium."""
     if cfg.get("backend", "gymnasium") == "torch" and render_mode is None:
@@ -60,7 +69,7 @@ def _base_env(cfg: DictConfig, num_envs: int, render_mode: str | None) -> EnvBas
             raise ConfigError(f"env.backend=torch: {cfg.name} has no torch port (those with one: "
                               f"{', '.join(TORCH_ENVS)}); use env.backend=gymnasium")
         return TORCH_ENVS[cfg.name](num_envs=num_envs, max_episode_steps=cfg.max_episode_steps,
-                                    **dict(cfg.get("kwargs") or {}))
+                                    device=device or "cpu", **dict(cfg.get("kwargs") or {}))
     return _gym_env(cfg, num_envs, render_mode)
 
 
@@ -96,6 +105,7 @@ def bounds_normalization(env: EnvBase) -> ObservationNorm:
 def make_env(
     cfg: DictConfig, *, train: bool, seed: int | list[int], num_envs: int | None = None,
     render_mode: str | None = None, policy_transforms: Callable[[], list[Transform]] | None = None,
+    device: str | torch.device | None = None,
 ) -> EnvBase:
     """The training env (shaped, `cfg.num_envs` copies) or an evaluation env (true reward).
 
@@ -105,10 +115,13 @@ def make_env(
     its copies; so a member's envs depend on its own seed only.
     Shaping reads the raw observation, so it comes before any normalisation. `policy_transforms`
     makes what the policy needs from the env (`Agent.env_transforms`); it goes last.
+    `device`: where the policy runs. Torch-native envs step there; Gymnasium envs step on the CPU
+    and each step's tensordict is moved once (TorchRL's `DeviceCastTransform`).
     """
     num_envs = cfg.num_envs if num_envs is None else num_envs
     seeds = [seed] if isinstance(seed, int) else list(seed)
-    base = _base_env(cfg, num_envs * len(seeds), render_mode)
+    device = torch.device(device) if device is not None else None
+    base = _base_env(cfg, num_envs * len(seeds), render_mode, device)
     transforms = []
     if train and cfg.get("reward_shaping") is not None:
         transforms.append(instantiate(cfg.reward_shaping))
@@ -116,6 +129,9 @@ def make_env(
         transforms.append(TruncationAsTermination())
     if cfg.get("normalize_observations", False):
         transforms.append(bounds_normalization(base))
+    env_device = base.device or torch.device("cpu")  # a Gymnasium env's TorchRL device may be None: the CPU
+    if device is not None and env_device != device:
+        transforms.append(DeviceCastTransform(device, env_device))
     if policy_transforms is not None:
         transforms += policy_transforms()
     env = TransformedEnv(base, Compose(*transforms))

@@ -104,10 +104,11 @@ def stack_members(modules: list[nn.Module]) -> nn.Module:
 
 
 def member_state_dict(module: nn.Module, k: int) -> dict[str, torch.Tensor]:
-    """Member k's state dict of a stacked module: what the same module built for one seed holds."""
+    """Member k's state dict of a stacked module: what the same module built for one seed holds
+    (copies on the CPU, so saved files load anywhere)."""
     stacked = {f"{name}.{p}" if name else p for name, m in module.named_modules() if isinstance(m, StackedLinear)
                for p in ("weight", "bias")}
-    return {key: (t[k] if key in stacked else t).detach().clone() for key, t in module.state_dict().items()}
+    return {key: (t[k] if key in stacked else t).detach().cpu().clone() for key, t in module.state_dict().items()}
 
 
 def load_member_state_dict(module: nn.Module, k: int, state: dict[str, torch.Tensor]) -> None:

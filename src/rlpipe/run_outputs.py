@@ -47,8 +47,8 @@ def last_checkpoint(ckpt_dir: Path) -> Path | None:
     return found[-1] if found else None
 
 
-def load_checkpoint(path: Path) -> dict[str, Any]:
-    return torch.load(path, weights_only=True)  # never unpickle arbitrary objects
+def load_checkpoint(path: Path, map_location: str | None = None) -> dict[str, Any]:
+    return torch.load(path, weights_only=True, map_location=map_location)  # never unpickle arbitrary objects
 
 
 def write_json(path: Path, data: dict[str, Any]) -> None:

@@ -72,7 +72,7 @@ def read_checkpoint(path: Path) -> dict:
                 raise AgentLoadError(f"{path} is truncated or corrupted (an incomplete torch.save archive)")
         raise AgentLoadError(f"{path} is not a weights file (not a torch.save archive)")
     try:
-        state = load_checkpoint(path)
+        state = load_checkpoint(path, map_location="cpu")  # a run trained on a GPU loads here too
     except pickle.UnpicklingError as err:
         blocked = next((line.strip() for line in str(err).splitlines() if "GLOBAL" in line), None)
         if blocked is None:  # the pickle stream itself is damaged

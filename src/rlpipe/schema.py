@@ -129,6 +129,7 @@ class A2CConfig(AlgoConfig):
 class Config:
     seed: int = 0
     num_seeds: int = 1  # members trained in one process, seeds seed .. seed + num_seeds - 1
+    device: str = "cpu"  # networks, loss, replay storage and torch-native envs
     resume: str | None = None
     trainer: TrainerConfig = field(default_factory=TrainerConfig)
     algo: Any = MISSING

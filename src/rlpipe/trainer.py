@@ -217,7 +217,8 @@ class Run:
             return self.agent.policy
         if self._solo is None:
             env = make_env(self.cfg.env, train=True, seed=self.members[0].seed)
-            self._solo = get_method(self.cfg.algo.builder)(self.cfg.algo, env, total_updates=1).policy
+            self._solo = get_method(self.cfg.algo.builder)(self.cfg.algo, env, total_updates=1,
+                                                           device=self.cfg.get("device", "cpu")).policy
             env.close()
         self._solo.load_state_dict(member_state_dict(self.agent.policy, k))
         return self._solo
@@ -264,11 +265,12 @@ def setup(cfg: DictConfig, run_dir: Path, resume: bool, member_seeds: list[int] 
     torch.set_num_threads(t.torch_threads)
     seed_everything(cfg.seed)
 
+    device = cfg.get("device", "cpu")
     spec_env = make_env(cfg.env, train=True, seed=seeds[0])  # one member's env: what the networks are shaped by
-    eval_env = make_env(cfg.env, train=False, seed=[s + 1 for s in seeds], num_envs=t.eval_episodes)
+    eval_env = make_env(cfg.env, train=False, seed=[s + 1 for s in seeds], num_envs=t.eval_episodes, device=device)
     make_agent = get_method(cfg.algo.builder)
     agent: Agent = make_agent(cfg.algo, spec_env, total_updates=t.iterations * cfg.algo.updates_per_batch,
-                              seeds=seeds if several else None)
+                              seeds=seeds if several else None, device=device)
     spec_env.close()
     if resumed is not None:
         agent.load_state_dict(resumed["agent"])
@@ -279,7 +281,7 @@ def setup(cfg: DictConfig, run_dir: Path, resume: bool, member_seeds: list[int] 
     # Factories, not envs: worker processes build their own, each worker's copies with their own seeds.
     num_workers = cfg.collector.get("num_workers", 1)
     env_factories = [partial(make_env, cfg.env, train=True, seed=[s + w * cfg.env.num_envs for s in seeds],
-                             policy_transforms=agent.env_transforms) for w in range(num_workers)]
+                             policy_transforms=agent.env_transforms, device=device) for w in range(num_workers)]
     frames_per_batch = agent.frames_per_batch * num_workers
     # Whole batches of random frames, as the collectors round them: iterations count exactly.
     warmup_frames = -(-agent.init_random_frames // frames_per_batch) * frames_per_batch
@@ -425,7 +427,7 @@ def finish(run: Run) -> dict:
 
     def final_returns() -> list[dict[str, float]]:
         env = make_env(cfg.env, train=False, seed=[s + 2 for s in seeds], num_envs=t.final_eval_episodes,
-                       policy_transforms=agent.env_transforms)
+                       policy_transforms=agent.env_transforms, device=cfg.get("device", "cpu"))
         r = episode_returns(env, agent.policy, cfg.env.max_episode_steps).reshape(k_members, -1)
         env.close()
         return [{"mean": x.mean().item(), "std": x.std().item(), "min": x.min().item(), "max": x.max().item()}

@@ -45,15 +45,16 @@ def record_episodes(env_cfg: DictConfig, policy, path: Path, *, episodes: int, s
     """Renders `episodes` deterministic episodes of `policy` (or a uniform random one for
     policy=None) on the unshaped env into one video; returns its path, frame count and returns.
     `frame_step` keeps every n-th frame and `downscale` every n-th pixel (small previews)."""
+    device = next((p.device for p in policy.parameters()), None) if policy is not None else None
     env = make_env(env_cfg, train=False, seed=seed, num_envs=1, render_mode="rgb_array",
-                   policy_transforms=policy_transforms)
+                   policy_transforms=policy_transforms, device=device)
     env.append_transform(PixelRenderTransform(out_keys=["pixels"]))
     actor = random_policy(env) if policy is None else policy
     frames, returns = [], []
     with set_exploration_type(ExplorationType.DETERMINISTIC):
         for _ in range(episodes):
             rollout = env.rollout(env_cfg.max_episode_steps, actor)  # resets first, stops at the episode's end
-            frames += [rollout["pixels"][0].numpy(), *rollout["next", "pixels"].numpy()]
+            frames += [rollout["pixels"][0].cpu().numpy(), *rollout["next", "pixels"].cpu().numpy()]
             returns.append(rollout["next", "reward"].sum().item())
     env.close()
     frames = [f[::downscale, ::downscale] for f in frames[::frame_step]]

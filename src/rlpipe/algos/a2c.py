@@ -112,9 +112,10 @@ def first_layer_l2(module: nn.Module, l2: float) -> list[dict]:
     return [{"params": decayed, "weight_decay": 2 * l2}, {"params": rest}]
 
 
-def make_agent(cfg: DictConfig, env: EnvBase, total_updates: int, seeds: list[int] | None = None) -> Agent:
+def make_agent(cfg: DictConfig, env: EnvBase, total_updates: int, seeds: list[int] | None = None,
+               device: str = "cpu") -> Agent:
     """`seeds`: one per member (rlpipe/members.py); None: one agent from the global RNG. `env` is
-    one member's training env."""
+    one member's training env. Networks are initialised on the CPU, then moved to `device`."""
     recurrent = cfg.actor.network in RECURRENT
     members = 1 if seeds is None else len(seeds)
     if recurrent and members > 1:
@@ -134,6 +135,7 @@ def make_agent(cfg: DictConfig, env: EnvBase, total_updates: int, seeds: list[in
         loss_critic_type=cfg.loss_critic_type, reduction="none",
     )
     loss.make_value_estimator(ValueEstimators.GAE, gamma=cfg.gamma, lmbda=cfg.gae_lambda)
+    loss.to(device)
     # One Adam over two parameter groups is two independent Adams: the update is per parameter.
     groups = [{**g, "lr": cfg.actor.lr} for g in first_layer_l2(actor, cfg.actor.l2)]
     groups += [{**g, "lr": cfg.critic.lr} for g in first_layer_l2(critic, cfg.critic.l2)]

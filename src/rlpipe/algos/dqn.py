@@ -22,8 +22,11 @@ _STORED_KEYS = ["observation", "action", ("next", "observation"), ("next", "rewa
                 ("next", "terminated"), ("next", "truncated"), ("next", "done")]
 
 
-def make_agent(cfg: DictConfig, env: EnvBase, total_updates: int, seeds: list[int] | None = None) -> Agent:
-    """`seeds`: one per member (rlpipe/members.py); None: one agent from the global RNG."""
+def make_agent(cfg: DictConfig, env: EnvBase, total_updates: int, seeds: list[int] | None = None,
+               device: str = "cpu") -> Agent:
+    """`seeds`: one per member (rlpipe/members.py); None: one agent from the global RNG. Networks
+    are initialised on the CPU (the same weights on every device), then moved to `device` with the
+    replay storage."""
     action_spec = env.full_action_spec_unbatched["action"]
     if not is_discrete(action_spec):
         raise ConfigError(f"algo=dqn needs a discrete action space; this env's actions are "
@@ -61,6 +64,8 @@ def make_agent(cfg: DictConfig, env: EnvBase, total_updates: int, seeds: list[in
     else:
         target_updater = SoftUpdate(loss, tau=cfg.target_update.tau)
 
+    loss.to(device)
+    collect_policy.to(device)
     optimizer = torch.optim.Adam(loss.parameters(), lr=cfg.lr, fused=True)  # one kernel: ~3x faster step here
     schedules = [exploration]
     if cfg.lr_end_factor != 1.0:  # linear decay of the learning rate over the run
@@ -73,7 +78,7 @@ def make_agent(cfg: DictConfig, env: EnvBase, total_updates: int, seeds: list[in
         raise ConfigError(f"algo.buffer_size={cfg.buffer_size} must be a multiple of algo.frames_per_batch="
                           f"{cfg.frames_per_batch} with several seeds (each member's batches fill whole blocks)")
     replay_buffer = TensorDictReplayBuffer(
-        storage=LazyTensorStorage(cfg.buffer_size * members), batch_size=draw_size,
+        storage=LazyTensorStorage(cfg.buffer_size * members, device=device), batch_size=draw_size,
         sampler=MemberSampler(members, rows=cfg.frames_per_batch) if members > 1 else None)
 
     def metrics() -> dict[str, float]:
