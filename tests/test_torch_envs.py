@@ -28,13 +28,19 @@ def test_same_seeds_and_actions_give_gymnasiums_steps_and_resets(name):
     rng = np.random.default_rng(0)
     episodes = terminations = 0
     for _ in range(steps):
-        actions = rng.integers(env.num_actions, size=copies)
+        if env.num_actions is not None:
+            actions = rng.integers(env.num_actions, size=copies)
+            gym_actions = [int(a) for a in actions]
+        else:  # continuous, a little beyond the bounds too (both clip)
+            actions = rng.uniform(-1.2 * env.max_action, 1.2 * env.max_action, size=(copies, 1)).astype(np.float32)
+            gym_actions = list(actions)
         td["action"] = torch.from_numpy(actions)
         td, td_next = env.step_and_maybe_reset(td)
-        results = [e.step(int(a)) for e, a in zip(reference, actions, strict=True)]
+        results = [e.step(a) for e, a in zip(reference, gym_actions, strict=True)]
         obs = np.stack([r[0] for r in results])
         assert torch.equal(td["next", "observation"], torch.from_numpy(obs))
-        assert td["next", "reward"].squeeze(-1).tolist() == [float(r[1]) for r in results]
+        # TorchRL keeps rewards in float32, as it does a Gymnasium env's float64 ones
+        assert td["next", "reward"].squeeze(-1).tolist() == [float(np.float32(r[1])) for r in results]
         assert td["next", "terminated"].squeeze(-1).tolist() == [r[2] for r in results]
         assert td["next", "truncated"].squeeze(-1).tolist() == [r[3] for r in results]
         for i, (e, r) in enumerate(zip(reference, results, strict=True)):
@@ -44,7 +50,8 @@ def test_same_seeds_and_actions_give_gymnasiums_steps_and_resets(name):
                 obs[i] = e.reset()[0]  # the copy's next episode, from its own generator
         assert torch.equal(td_next["observation"], torch.from_numpy(obs))
         td = td_next
-    assert episodes > 20 and (terminations > 0 or name == "MountainCar-v0")  # random MountainCar never arrives
+    # Random actions never bring MountainCar's car up nor Acrobot's tip over the bar; a pendulum never ends.
+    assert episodes > 19 and (terminations > 0 or name != "CartPole-v1")
 
 
 def test_env_variants_are_plain_keys():

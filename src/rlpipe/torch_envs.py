@@ -35,13 +35,22 @@ def _trig(fn: str, x: torch.Tensor) -> torch.Tensor:
     return getattr(torch, fn)(x)
 
 
+def _remainder(x: torch.Tensor, y: float) -> torch.Tensor:
+    """numpy's float `%` on the CPU (bitwise Gymnasium's; torch's differs in the last bits)."""
+    if x.device.type == "cpu":
+        return torch.from_numpy(np.remainder(x.numpy(), y))
+    return torch.remainder(x, y)
+
+
 class ClassicControlEnv(EnvBase):
     """`num_envs` copies of one classic-control env, batch [num_envs]. Subclasses give the
-    observation bounds, the action count, `initial_state(rng)` and `dynamics(state, action)`."""
+    observation bounds, the action count (or `max_action` for a continuous [-max, max] action),
+    `initial_state(rng)`, `dynamics(state, action)` and `observation(state)`."""
 
     obs_low: list[float]
     obs_high: list[float]
-    num_actions: int
+    num_actions: int | None = None
+    max_action: float | None = None
     state_size: int
 
     def __init__(self, num_envs: int, max_episode_steps: int, device: str | torch.device = "cpu"):
@@ -51,23 +60,28 @@ class ClassicControlEnv(EnvBase):
         high = torch.tensor(self.obs_high, dtype=torch.float32).expand(num_envs, -1)
         self.observation_spec = Composite(observation=Bounded(low, high, shape=low.shape, device=device),
                                           shape=(num_envs,))
-        self.action_spec = Categorical(self.num_actions, shape=(num_envs,), device=device)
+        if self.num_actions is not None:
+            self.action_spec = Categorical(self.num_actions, shape=(num_envs,), device=device)
+        else:
+            self.action_spec = Bounded(-self.max_action, self.max_action, shape=(num_envs, 1), device=device)
         self.reward_spec = Unbounded(shape=(num_envs, 1), device=device)
         flag = Categorical(2, shape=(num_envs, 1), dtype=torch.bool, device=device)
         self.done_spec = Composite(done=flag, terminated=flag.clone(), truncated=flag.clone(), shape=(num_envs,))
         self.state = torch.zeros(num_envs, self.state_size, dtype=torch.float64, device=device)
         self.steps = torch.zeros(num_envs, dtype=torch.int64, device=device)
+        self.fresh = torch.ones(num_envs, dtype=torch.bool, device=device)  # reset, not stepped since
         self._set_seed(None)
 
     # Gymnasium's reset of one copy: its state drawn from its own Generator (numpy float64).
     def initial_state(self, rng: np.random.Generator) -> np.ndarray:
         raise NotImplementedError
 
-    def dynamics(self, state: torch.Tensor, action: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        """(next state, terminated) for every copy; the reward is a constant per env (`reward`)."""
+    def dynamics(self, state: torch.Tensor, action: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """(next state, reward [num_envs] float64, terminated [num_envs]) for every copy."""
         raise NotImplementedError
 
-    reward: float
+    def observation(self, state: torch.Tensor) -> torch.Tensor:
+        return state.float()  # Gymnasium's np.array(state, dtype=np.float32)
 
     def _set_seed(self, seed: int | list[int] | None) -> None:
         """Copy i is seeded `seed + i` (Gymnasium's vector seeding), or `seed[i]` from a list, and
@@ -81,14 +95,17 @@ class ClassicControlEnv(EnvBase):
     def _reset_copies(self, which: list[int]) -> None:
         if not which:
             return
-        fresh = torch.from_numpy(np.stack([self.initial_state(self.rngs[i]) for i in which])).to(self.device)
+        drawn = np.stack([self.initial_state(self.rngs[i]) for i in which])
+        fresh = torch.from_numpy(drawn).to(self.device, torch.float64)
         if len(which) == self.num_envs:
             self.state.copy_(fresh)
             self.steps.zero_()
+            self.fresh.fill_(True)
         else:
             index = torch.as_tensor(which, device=self.device)
             self.state[index] = fresh
             self.steps[index] = 0
+            self.fresh[index] = True
 
     def _reset(self, tensordict: TensorDictBase | None = None, seed: int | list[int] | None = None,
                **kwargs) -> TensorDictBase:
@@ -99,27 +116,30 @@ class ClassicControlEnv(EnvBase):
             self._reset_copies(list(range(self.num_envs)) if mask is None
                                else mask.reshape(-1).nonzero().flatten().tolist())
         false = torch.zeros(self.num_envs, 1, dtype=torch.bool, device=self.device)
-        return TensorDict({"observation": self.state.float(), "done": false, "terminated": false.clone(),
+        return TensorDict({"observation": self.observation(self.state), "done": false, "terminated": false.clone(),
                            "truncated": false.clone()}, batch_size=self.batch_size, device=self.device)
 
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
-        self.state, terminated = self.dynamics(self.state, tensordict.get("action"))
+        self.state, reward, terminated = self.dynamics(self.state, tensordict.get("action"))
         self.steps += 1
+        self.fresh.fill_(False)
         terminated = terminated.unsqueeze(-1)
         truncated = (self.steps >= self.max_episode_steps).unsqueeze(-1)
-        reward = torch.full((self.num_envs, 1), self.reward, dtype=torch.float32, device=self.device)
-        return TensorDict({"observation": self.state.float(), "reward": reward, "done": terminated | truncated,
+        reward = reward.to(torch.float32).unsqueeze(-1)
+        return TensorDict({"observation": self.observation(self.state), "reward": reward,
+                           "done": terminated | truncated,
                            "terminated": terminated, "truncated": truncated},
                           batch_size=self.batch_size, device=self.device)
 
     # Exact resume (rlpipe/env_state.py): the state, the step counters and every copy's Generator.
     def snapshot(self) -> dict:
-        return {"state": self.state.cpu().clone(), "steps": self.steps.cpu().clone(),
+        return {"state": self.state.cpu().clone(), "steps": self.steps.cpu().clone(), "fresh": self.fresh.cpu().clone(),
                 "rngs": [json.dumps(r.bit_generator.state) for r in self.rngs]}
 
     def restore(self, saved: dict) -> None:
         self.state.copy_(saved["state"])
         self.steps.copy_(saved["steps"])
+        self.fresh.copy_(saved["fresh"])
         for rng, state in zip(self.rngs, saved["rngs"], strict=True):
             rng.bit_generator.state = json.loads(state)
 
@@ -128,7 +148,7 @@ class MountainCarEnv(ClassicControlEnv):
     """Gymnasium's MountainCar-v0 (`gymnasium/envs/classic_control/mountain_car.py`)."""
 
     obs_low, obs_high = [-1.2, -0.07], [0.6, 0.07]
-    num_actions, state_size, reward = 3, 2, -1.0
+    num_actions, state_size = 3, 2
 
     def __init__(self, num_envs: int, max_episode_steps: int = 200, device="cpu", goal_velocity: float = 0.0,
                  force: float = 0.001, gravity: float = 0.0025):
@@ -147,13 +167,13 @@ class MountainCarEnv(ClassicControlEnv):
         position = (position + velocity).clamp(self.min_position, self.max_position)
         velocity = torch.where((position == self.min_position) & (velocity < 0), 0.0, velocity)
         terminated = (position >= self.goal_position) & (velocity >= self.goal_velocity)
-        return torch.stack([position, velocity], -1), terminated
+        return torch.stack([position, velocity], -1), torch.full_like(position, -1.0), terminated
 
 
 class CartPoleEnv(ClassicControlEnv):
     """Gymnasium's CartPole-v1 (`gymnasium/envs/classic_control/cartpole.py`, Euler integration)."""
 
-    num_actions, state_size, reward = 2, 4, 1.0
+    num_actions, state_size = 2, 4
 
     def __init__(self, num_envs: int, max_episode_steps: int = 500, device="cpu", gravity: float = 9.8,
                  masscart: float = 1.0, masspole: float = 0.1, length: float = 0.5, force_mag: float = 10.0):
@@ -183,8 +203,102 @@ class CartPoleEnv(ClassicControlEnv):
         theta, theta_dot = theta + self.tau * theta_dot, theta_dot + self.tau * thetaacc
         terminated = ((x < -self.x_threshold) | (x > self.x_threshold) | (theta < -self.theta_threshold_radians)
                       | (theta > self.theta_threshold_radians))
-        return torch.stack([x, x_dot, theta, theta_dot], -1), terminated
+        return torch.stack([x, x_dot, theta, theta_dot], -1), torch.ones_like(x), terminated
+
+
+class PendulumEnv(ClassicControlEnv):
+    """Gymnasium's Pendulum-v1 (`gymnasium/envs/classic_control/pendulum.py`): the torque is float32
+    as Gymnasium receives it, and its terms are float32 where NumPy 2's promotion keeps them so."""
+
+    max_action, state_size = 2.0, 2
+    obs_low, obs_high = [-1.0, -1.0, -8.0], [1.0, 1.0, 8.0]
+
+    def __init__(self, num_envs: int, max_episode_steps: int = 200, device="cpu", g: float = 10.0):
+        self.max_speed, self.max_torque, self.dt, self.g, self.m, self.l = 8, 2.0, 0.05, g, 1.0, 1.0
+        super().__init__(num_envs, max_episode_steps, device)
+
+    def initial_state(self, rng):
+        high = np.array([np.pi, 1.0])
+        return rng.uniform(low=-high, high=high)
+
+    def observation(self, state):
+        return torch.stack([_trig("cos", state[:, 0]), _trig("sin", state[:, 0]), state[:, 1]], -1).float()
+
+    def dynamics(self, state, action):
+        th, thdot = state[:, 0], state[:, 1]
+        u = action[:, 0].to(torch.float32).clamp(-self.max_torque, self.max_torque)
+        normalized = _remainder(th + np.pi, 2 * np.pi) - np.pi
+        costs = normalized * normalized + 0.1 * (thdot * thdot) + (0.001 * (u * u)).double()
+        accel = 3 * self.g / (2 * self.l) * _trig("sin", th) + (3.0 / (self.m * self.l**2) * u).double()
+        newthdot = (thdot + accel * self.dt).clamp(-self.max_speed, self.max_speed)
+        newth = th + newthdot * self.dt
+        return torch.stack([newth, newthdot], -1), -costs, torch.zeros_like(th, dtype=torch.bool)
+
+
+class AcrobotEnv(ClassicControlEnv):
+    """Gymnasium's Acrobot-v1 (`gymnasium/envs/classic_control/acrobot.py`, "book" dynamics, RK4 over
+    one 0.2 s step), every expression in Gymnasium's order."""
+
+    num_actions, state_size = 3, 4
+
+    def __init__(self, num_envs: int, max_episode_steps: int = 500, device="cpu"):
+        self.dt, self.max_vel_1, self.max_vel_2 = 0.2, 4 * math.pi, 9 * math.pi
+        self.obs_high = [1.0, 1.0, 1.0, 1.0, self.max_vel_1, self.max_vel_2]
+        self.obs_low = [-h for h in self.obs_high]
+        super().__init__(num_envs, max_episode_steps, device)
+
+    def initial_state(self, rng):
+        return rng.uniform(low=-0.1, high=0.1, size=(4,)).astype(np.float32)  # Gymnasium's reset state is float32
+
+    def observation(self, state):
+        def ob(s):
+            s0, s1 = s[:, 0], s[:, 1]
+            return torch.stack([_trig("cos", s0), _trig("sin", s0), _trig("cos", s1), _trig("sin", s1),
+                                s[:, 2], s[:, 3]], -1).float()
+
+        out = ob(state)
+        if bool(self.fresh.any()):  # a float32 reset state: Gymnasium's cos and sin run in float32 on it
+            out[self.fresh] = ob(state[self.fresh].float())
+        return out
+
+    @staticmethod
+    def _dsdt(s: torch.Tensor) -> torch.Tensor:
+        m1 = m2 = l1 = I1 = I2 = 1.0
+        lc1 = lc2 = 0.5
+        g = 9.8
+        a, theta1, theta2, dtheta1, dtheta2 = s[:, 4], s[:, 0], s[:, 1], s[:, 2], s[:, 3]
+        cos2, sin2 = _trig("cos", theta2), _trig("sin", theta2)
+        d1 = m1 * lc1**2 + m2 * (l1**2 + lc2**2 + 2 * l1 * lc2 * cos2) + I1 + I2
+        d2 = m2 * (lc2**2 + l1 * lc2 * cos2) + I2
+        phi2 = m2 * lc2 * g * _trig("cos", theta1 + theta2 - math.pi / 2.0)
+        phi1 = (-m2 * l1 * lc2 * (dtheta2 * dtheta2) * sin2 - 2 * m2 * l1 * lc2 * dtheta2 * dtheta1 * sin2
+                + (m1 * lc1 + m2 * l1) * g * _trig("cos", theta1 - math.pi / 2) + phi2)
+        ddtheta2 = (a + d2 / d1 * phi1 - m2 * l1 * lc2 * (dtheta1 * dtheta1) * sin2 - phi2) / (
+            m2 * lc2**2 + I2 - (d2 * d2) / d1)
+        ddtheta1 = -(d2 * ddtheta2 + phi1) / d1
+        return torch.stack([dtheta1, dtheta2, ddtheta1, ddtheta2, torch.zeros_like(a)], -1)
+
+    def dynamics(self, state, action):
+        torque = action.to(torch.float64) - 1.0  # AVAIL_TORQUE = [-1, 0, 1]
+        y0 = torch.cat([state, torque.unsqueeze(-1)], -1)
+        dt = self.dt
+        dt2 = dt / 2.0
+        k1 = self._dsdt(y0)
+        k2 = self._dsdt(y0 + dt2 * k1)
+        k3 = self._dsdt(y0 + dt2 * k2)
+        k4 = self._dsdt(y0 + dt * k3)
+        ns = (y0 + dt / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4))[:, :4].clone()
+        for i in (0, 1):  # Gymnasium's wrap: subtract / add 2 pi until inside [-pi, pi]
+            while bool((ns[:, i] > math.pi).any()):
+                ns[:, i] = torch.where(ns[:, i] > math.pi, ns[:, i] - 2 * math.pi, ns[:, i])
+            while bool((ns[:, i] < -math.pi).any()):
+                ns[:, i] = torch.where(ns[:, i] < -math.pi, ns[:, i] + 2 * math.pi, ns[:, i])
+        ns[:, 2] = ns[:, 2].clamp(-self.max_vel_1, self.max_vel_1)
+        ns[:, 3] = ns[:, 3].clamp(-self.max_vel_2, self.max_vel_2)
+        terminated = -_trig("cos", ns[:, 0]) - _trig("cos", ns[:, 1] + ns[:, 0]) > 1.0
+        return ns, torch.where(terminated, 0.0, -1.0).to(torch.float64), terminated
 
 
 # Gymnasium ids with a torch port (env.backend=torch).
-TORCH_ENVS: dict[str, type[ClassicControlEnv]] = {"MountainCar-v0": MountainCarEnv, "CartPole-v1": CartPoleEnv}
+TORCH_ENVS: dict[str, type[ClassicControlEnv]] = {"MountainCar-v0": MountainCarEnv, "CartPole-v1": CartPoleEnv,
+                                                  "Pendulum-v1": PendulumEnv, "Acrobot-v1": AcrobotEnv}
