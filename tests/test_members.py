@@ -13,7 +13,7 @@ from tensordict import TensorDict
 
 from conftest import ROOT, SMALL, compose_config
 from rlpipe.envs import make_env
-from rlpipe.members import StackedLinear, member_state_dict
+from rlpipe.members import StackedLinear, member_state_dict, workers_to_member_major
 from rlpipe.run_outputs import load_checkpoint, read_metrics
 from rlpipe.trainer import make_update, train
 
@@ -181,11 +181,32 @@ def test_a_several_seed_run_resumes_exactly(tmp_path):
             _rows(tmp_path / "cut" / f"seed_{seed}" / "metrics.csv")
 
 
+def test_a_worker_batch_is_regrouped_by_member():
+    """[worker, member * copy, time] -> member-major [member * worker * copy, time]."""
+    workers, members, copies, steps = 2, 3, 2, 4
+    w, k, n, t = torch.meshgrid(*(torch.arange(x) for x in (workers, members, copies, steps)), indexing="ij")
+    code = (1000 * k + 100 * w + 10 * n + t).reshape(workers, members * copies, steps)
+    out = workers_to_member_major(TensorDict({"code": code}, [workers, members * copies, steps]), members)
+    assert out.shape == (members * workers * copies, steps)
+    expected = [[1000 * kk + 100 * ww + 10 * nn + tt for tt in range(steps)]
+                for kk in range(members) for ww in range(workers) for nn in range(copies)]
+    assert out["code"].tolist() == expected
+
+
+@pytest.mark.parametrize("overrides", [[*SMALL, "trainer.iterations=60"], [*A2C_SMALL, "trainer.iterations=12"]])
+def test_several_seeds_with_worker_processes(tmp_path, overrides):
+    summary = train(compose_config([*overrides, "num_seeds=2", "collector.num_workers=2", "trainer.eval_every=6",
+                                    "trainer.log_every=6"]), tmp_path / "run")
+    member = json.loads((tmp_path / "run" / "seed_1" / "summary.json").read_text())
+    cfg = compose_config(overrides)
+    per_batch = 2 * cfg.env.num_envs * (cfg.algo.num_steps if "num_steps" in cfg.algo else 1)
+    warmup = 0 if "num_steps" in cfg.algo else -(-cfg.algo.init_random_frames // per_batch) * per_batch
+    assert member["frames"] == warmup + cfg.trainer.iterations * per_batch and summary["seeds"] == [0, 1]
+
+
 def test_several_seeds_refuse_what_they_cannot_do_in_one_line(tmp_path):
     from rlpipe.agent import ConfigError
 
-    with pytest.raises(ConfigError, match="num_seeds=2 .* collector.num_workers=1"):
-        train(compose_config([*SMALL, "num_seeds=2", "collector.num_workers=2"]), tmp_path / "a")
     with pytest.raises(ConfigError, match="algo.actor.network=gru trains one seed per process"):
         train(compose_config([*A2C_SMALL, "num_seeds=2", "algo.actor.network=gru"]), tmp_path / "b")
     with pytest.raises(ConfigError, match="num_seeds=0"):

@@ -43,9 +43,6 @@ def check_config(cfg: DictConfig) -> None:
     _need(int(env.num_envs) >= 1, "env.num_envs", env.num_envs, "an integer >= 1")
     check_device(cfg.get("device", "cpu"))
     _need(int(cfg.get("num_seeds", 1)) >= 1, "num_seeds", cfg.get("num_seeds"), "an integer >= 1")
-    if cfg.get("num_seeds", 1) > 1 and ("ray_address" in cfg.collector or cfg.collector.get("num_workers", 1) > 1):
-        raise ConfigError(f"num_seeds={cfg.num_seeds} steps every member's env copies in this process for now: "
-                          "use collector=sync collector.num_workers=1")
     if "ray_address" in cfg.collector and importlib.util.find_spec("ray") is None:
         raise ConfigError('collector=ray needs Ray, an optional extra: pip install -e ".[ray]"')
     if "num_workers" in cfg.collector:

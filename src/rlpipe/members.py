@@ -51,21 +51,19 @@ class StackedLinear(nn.Module):
         return f"members={k}, in_features={in_features}, out_features={out_features}"
 
 
-class _MemberMajor:
-    """Mixed into a stacked network's own class: its input is viewed as [K, M, in] once and its
-    outputs back once, so the layers inside chain 3-D batched matmuls. (With a view per layer
-    instead, `torch.compile`'s CPU code ran 4x slower than eager here: 9.2 ms against 2.1 ms for a
-    2-100-50-3 forward and backward at K=8.) A class swap, not a wrapper: the state-dict keys stay
-    those of the one-seed network."""
+class MemberMajorSequential(nn.Sequential):
+    """A stacked `nn.Sequential` (an MLP): its input is viewed as [K, M, in] once and its output
+    back once, so the layers inside chain 3-D batched matmuls. (With a view per layer instead,
+    `torch.compile`'s CPU code ran 4x slower than eager here: 9.2 ms against 2.1 ms for a
+    2-100-50-3 forward and backward at K=8.) The stacked network's class is swapped to this one,
+    not wrapped: the state-dict keys stay those of the one-seed network, and it pickles (worker
+    processes receive the policy)."""
 
     members: int
 
-    def forward(self, x: torch.Tensor):
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
         out = super().forward(x.reshape(self.members, -1, x.shape[-1]))
-        lead = x.shape[:-1]
-        if isinstance(out, tuple):
-            return tuple(o.reshape(*lead, o.shape[-1]) for o in out)
-        return out.reshape(*lead, out.shape[-1])
+        return out.reshape(*x.shape[:-1], out.shape[-1])
 
 
 def _stack_layers(modules: list[nn.Module]) -> nn.Module:
@@ -84,9 +82,9 @@ def _stack_layers(modules: list[nn.Module]) -> nn.Module:
 def stack_members(modules: list[nn.Module]) -> nn.Module:
     """One module computing K independently initialised copies of `modules[0]`'s architecture: every
     `nn.Linear` becomes a `StackedLinear` of the K copies' layers; parameter-free layers are shared.
-    TensorDict modules and containers keep their structure; each plain network inside them becomes
-    member-major (`_MemberMajor`). The result has the same state-dict keys as each copy, with a
-    leading member dim on every parameter."""
+    TensorDict modules and containers keep their structure; each `nn.Sequential` network inside
+    them becomes a `MemberMajorSequential`. The result has the same state-dict keys as each copy,
+    with a leading member dim on every parameter."""
     if len(modules) == 1:
         return modules[0]
     first = modules[0]
@@ -97,10 +95,10 @@ def stack_members(modules: list[nn.Module]) -> nn.Module:
     if isinstance(first, nn.Linear):
         return StackedLinear(modules)
     network = _stack_layers(modules)
-    cls = type(network)
-    network.__class__ = type(f"MemberMajor{cls.__name__}", (_MemberMajor, cls), {})
-    network.members = len(modules)
-    return network
+    if type(network) is nn.Sequential:
+        network.__class__ = MemberMajorSequential
+        network.members = len(modules)
+    return network  # other networks (e.g. A2C's Gaussian heads) view each StackedLinear's input
 
 
 def member_state_dict(module: nn.Module, k: int) -> dict[str, torch.Tensor]:
@@ -153,10 +151,23 @@ class MemberSampler(Sampler):
     cost 2.5x a flat index here (713 us against 286 us for K=8 draws of 256), and interleaving the
     members in a 1-D storage costs a transposed copy of every batch (~0.35 ms)."""
 
-    def __init__(self, members: int, rows: int):
+    def __init__(self, members: int, capacity: int):
         super().__init__()
-        self.members, self.rows = members, rows
-        self._offsets = (torch.arange(members) * rows).unsqueeze(1)
+        self.members, self.capacity = members, capacity
+        self.rows: int | None = None  # each member's transitions per batch: set by the first batch
+
+    def extend(self, index: torch.Tensor) -> None:
+        rows = index.numel() // self.members
+        if self.rows is None:
+            if self.capacity % (self.members * rows):
+                from rlpipe.agent import ConfigError
+
+                raise ConfigError(f"the replay buffer's size per member ({self.capacity // self.members}) must be a "
+                                  f"multiple of each member's frames per batch ({rows}) with several seeds")
+            self.rows = rows
+            self._offsets = (torch.arange(self.members) * rows).unsqueeze(1)
+        elif rows != self.rows:
+            raise RuntimeError(f"MemberSampler: a batch of {rows} transitions per member after batches of {self.rows}")
 
     def sample(self, storage, batch_size: int) -> tuple[Any, dict]:
         if len(storage) == 0:
@@ -180,6 +191,14 @@ class MemberSampler(Sampler):
 
     def load_state_dict(self, state_dict: dict[str, Any]) -> None:
         return
+
+
+def workers_to_member_major(batch, members: int, then: Callable | None = None):
+    """A worker collector's batch, [worker, K * N copies, time], as member-major [K * worker * N, time]:
+    member k's segments from every worker together (each worker steps every member's copies)."""
+    workers = batch.shape[0]
+    out = batch.reshape(workers, members, -1, *batch.shape[2:]).transpose(0, 1).reshape(-1, *batch.shape[2:])
+    return then(out) if then is not None else out
 
 
 def build_members(make: Callable[[], nn.Module], seeds: list[int] | None) -> nn.Module:

@@ -40,6 +40,7 @@ from rlpipe.members import (
     member_loss,
     member_state_dict,
     split_member_draw,
+    workers_to_member_major,
 )
 from rlpipe.run_outputs import (
     MetricsLog,
@@ -283,6 +284,9 @@ def setup(cfg: DictConfig, run_dir: Path, resume: bool, member_seeds: list[int] 
     env_factories = [partial(make_env, cfg.env, train=True, seed=[s + w * cfg.env.num_envs for s in seeds],
                              policy_transforms=agent.env_transforms, device=device) for w in range(num_workers)]
     frames_per_batch = agent.frames_per_batch * num_workers
+    postproc = agent.postproc
+    if several and num_workers > 1:  # every worker steps every member's copies: regroup them by member
+        postproc = partial(workers_to_member_major, members=len(seeds), then=agent.postproc)
     # Whole batches of random frames, as the collectors round them: iterations count exactly.
     warmup_frames = -(-agent.init_random_frames // frames_per_batch) * frames_per_batch
     collector = instantiate(
@@ -290,7 +294,7 @@ def setup(cfg: DictConfig, run_dir: Path, resume: bool, member_seeds: list[int] 
         create_env_fn=env_factories[0] if num_workers == 1 else env_factories,
         policy=agent.collect_policy, frames_per_batch=frames_per_batch,
         total_frames=warmup_frames + t.iterations * frames_per_batch - done_frames,
-        init_random_frames=max(0, warmup_frames - done_frames), postproc=agent.postproc,
+        init_random_frames=max(0, warmup_frames - done_frames), postproc=postproc,
     )
     run = Run(cfg, t, run_dir, agent, collector, eval_env, members, make_update(agent, t.compile and agent.compilable),
               warmup_frames)

@@ -74,12 +74,9 @@ def make_agent(cfg: DictConfig, env: EnvBase, total_updates: int, seeds: list[in
     # One draw per iteration holds all of its updates' minibatches (the trainer chunks it). Several
     # members share one buffer, each batch stored member-major: each writes and draws only its own.
     draw_size = cfg.batch_size * cfg.updates_per_batch * members
-    if members > 1 and cfg.buffer_size % cfg.frames_per_batch:
-        raise ConfigError(f"algo.buffer_size={cfg.buffer_size} must be a multiple of algo.frames_per_batch="
-                          f"{cfg.frames_per_batch} with several seeds (each member's batches fill whole blocks)")
     replay_buffer = TensorDictReplayBuffer(
         storage=LazyTensorStorage(cfg.buffer_size * members, device=device), batch_size=draw_size,
-        sampler=MemberSampler(members, rows=cfg.frames_per_batch) if members > 1 else None)
+        sampler=MemberSampler(members, capacity=cfg.buffer_size * members) if members > 1 else None)
 
     def metrics() -> dict[str, float]:
         # Probability that the collector acts uniformly at random (the schedule plus any floor).
