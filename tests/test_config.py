@@ -117,7 +117,8 @@ def test_unknown_group_option_lists_what_exists(tmp_path):
 
 
 def test_dqn_on_continuous_actions_is_one_line(tmp_path):
-    proc = run_train([*SMALL, "env.name=MountainCarContinuous-v0", "env.max_episode_steps=999", "env.num_envs=1",
+    proc = run_train([*SMALL, "env.name=MountainCarContinuous-v0", "env.backend=gymnasium", "env.max_episode_steps=999",
+                      "env.num_envs=1",
                       "env.reward_shaping=null", f"hydra.run.dir={tmp_path}/run"], cwd=tmp_path)
     assert proc.returncode == 2
     assert proc.stderr.strip().splitlines()[-1].startswith("config error: algo=dqn needs a discrete action space")

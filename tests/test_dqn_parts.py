@@ -84,7 +84,7 @@ def test_dqn_refuses_continuous_actions():
     from rlpipe.agent import ConfigError
 
     cfg = compose_config(["env=mountaincar", "env.num_envs=1", "env.name=MountainCarContinuous-v0",
-                          "env.reward_shaping=null", "env.max_episode_steps=999"])
+                          "env.backend=gymnasium", "env.reward_shaping=null", "env.max_episode_steps=999"])
     env = make_env(cfg.env, train=True, seed=0)
     with pytest.raises(ConfigError, match="discrete action space"):
         make_agent(cfg.algo, env, total_updates=10)

@@ -1,4 +1,5 @@
-"""Reward shaping and the training-only env transforms."""
+"""Reward shaping and the training-only env transforms (on Gymnasium's envs: one copy is an unbatched
+env there; the torch backend's training runs equal the Gymnasium backend's, tests/test_torch_envs.py)."""
 
 from __future__ import annotations
 
@@ -8,13 +9,15 @@ from torchrl.modules import RandomPolicy
 from conftest import compose_config
 from rlpipe.envs import make_env
 
+GYM = "env.backend=gymnasium"
+
 
 def _rollout(env, steps):
     return env.rollout(steps, RandomPolicy(env.full_action_spec), break_when_any_done=False)
 
 
 def test_shaping_formula_on_train_env_only():
-    cfg = compose_config(["env=mountaincar", "env.num_envs=1", "env.normalize_observations=false"])
+    cfg = compose_config(["env=mountaincar", "env.num_envs=1", "env.normalize_observations=false", GYM])
     train, plain = make_env(cfg.env, train=True, seed=3), make_env(cfg.env, train=False, seed=3)
     torch.manual_seed(0)
     shaped = _rollout(train, 250)
@@ -31,16 +34,16 @@ def test_shaping_formula_on_train_env_only():
 
 def test_shaping_coefficients_from_config_and_switch_off():
     cfg = compose_config(["env.num_envs=1", "env.normalize_observations=false", "env.reward_shaping.position_coef=0.5",
-                          "env.reward_shaping.velocity_coef=0"])
+                          "env.reward_shaping.velocity_coef=0", GYM])
     td = _rollout(make_env(cfg.env, train=True, seed=0), 20)
     torch.testing.assert_close(td["next", "reward"], -1 + 0.5 * (td["next", "observation"][:, :1] + 1.2))
-    cfg = compose_config(["env.num_envs=1", "env.reward_shaping=null"])
+    cfg = compose_config(["env.num_envs=1", "env.reward_shaping=null", GYM])
     assert (_rollout(make_env(cfg.env, train=True, seed=0), 20)["next", "reward"] == -1).all()
 
 
 def test_truncation_counts_as_terminal_only_where_configured():
     for flag in (True, False):
-        cfg = compose_config(["env.num_envs=1", f"env.truncation_is_terminal={flag}"])
+        cfg = compose_config(["env.num_envs=1", f"env.truncation_is_terminal={flag}", GYM])
         td = _rollout(make_env(cfg.env, train=True, seed=0), 200)  # a random car never reaches the flag
         assert td["next", "truncated"][-1].item() and not td["next", "truncated"][:-1].any()
         assert td["next", "terminated"][-1].item() is flag
@@ -49,7 +52,7 @@ def test_truncation_counts_as_terminal_only_where_configured():
 
 
 def test_vector_env_matches_single_env_dynamics():
-    cfg = compose_config(["env.reward_shaping=null"])
+    cfg = compose_config(["env.reward_shaping=null", GYM])
     vec = make_env(cfg.env, train=True, seed=0, num_envs=2)
     single = make_env(cfg.env, train=True, seed=0, num_envs=1)  # gymnasium seeds copy i with seed + i
     actions = torch.randint(0, 3, (30,))
@@ -63,8 +66,8 @@ def test_vector_env_matches_single_env_dynamics():
 
 
 def test_observation_normalisation_maps_bounds_to_unit_box_after_shaping():
-    cfg = compose_config(["env.num_envs=1", "env.normalize_observations=true"])
-    raw_cfg = compose_config(["env.num_envs=1", "env.normalize_observations=false"])
+    cfg = compose_config(["env.num_envs=1", "env.normalize_observations=true", GYM])
+    raw_cfg = compose_config(["env.num_envs=1", "env.normalize_observations=false", GYM])
     torch.manual_seed(0)
     norm = _rollout(make_env(cfg.env, train=True, seed=5), 100)
     torch.manual_seed(0)
@@ -80,6 +83,6 @@ def test_normalisation_refuses_unbounded_observations():
 
     from rlpipe.agent import ConfigError
 
-    cfg = compose_config(["env=cartpole", "env.num_envs=1", "env.normalize_observations=true"])
+    cfg = compose_config(["env=cartpole", "env.num_envs=1", "env.normalize_observations=true", GYM])
     with pytest.raises(ConfigError, match="bounded observation space"):
         make_env(cfg.env, train=True, seed=0)
