@@ -15,11 +15,14 @@ import hydra
 import torch
 from omegaconf import DictConfig
 
+from rlpipe import quiet_third_party
 from rlpipe.envs import make_env
 from rlpipe.evaluation import random_policy, run_episodes, successes
 from rlpipe.run_outputs import versions, write_json
 from rlpipe.saved_agents import AgentLoadError, load_agent
 from rlpipe.video import record_episodes
+
+quiet_third_party()
 
 
 def evaluate(cfg: DictConfig) -> dict:

@@ -12,8 +12,11 @@ import hydra
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
+from rlpipe import quiet_third_party
 from rlpipe.agent import CollectorFailed, ConfigError, TrainingDiverged, TrainingInterrupted
 from rlpipe.trainer import train
+
+quiet_third_party()
 
 
 def run_config(cfg: DictConfig) -> tuple[DictConfig, Path, bool]:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 from omegaconf import OmegaConf
 
-from conftest import SMALL, compose_config, run_train
+from conftest import ROOT, SMALL, compose_config, run_train
 from rlpipe.agent import ConfigError
 from rlpipe.config import check_config
 
@@ -122,3 +122,26 @@ def test_dqn_on_continuous_actions_is_one_line(tmp_path):
                       "env.reward_shaping=null", f"hydra.run.dir={tmp_path}/run"], cwd=tmp_path)
     assert proc.returncode == 2
     assert proc.stderr.strip().splitlines()[-1].startswith("config error: algo=dqn needs a discrete action space")
+
+
+@pytest.mark.parametrize("override", ["env.reward_shaping.position_coef=nan", "algo.lr=inf", "algo.gamma=-inf"])
+def test_non_finite_values_are_refused_before_anything_runs(tmp_path, override):
+    from rlpipe.agent import ConfigError
+    from rlpipe.trainer import train
+
+    with pytest.raises(ConfigError, match=r"is not a finite number"):
+        train(compose_config([*SMALL, override]), tmp_path / "run")
+    assert not (tmp_path / "run").exists()
+
+
+def test_a_run_prints_no_known_third_party_noise(tmp_path):
+    import os
+    import subprocess
+    import sys
+
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONWARNINGS"}
+    proc = subprocess.run([sys.executable, str(ROOT / "src" / "train.py"), *SMALL, "trainer.compile=true",
+                           "trainer.iterations=100", f"hydra.run.dir={tmp_path}/run"], cwd=tmp_path, env=env,
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    assert "inline_inbuilt_nn_modules" not in proc.stderr and "Initialized LazyTensorStorage" not in proc.stderr

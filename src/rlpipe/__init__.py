@@ -3,3 +3,19 @@
 from rlpipe.schema import register as _register_schemas
 
 _register_schemas()
+
+
+def quiet_third_party() -> None:
+    """Silences the known, harmless messages of the stack on every run (called by the entry points):
+    tensordict 0.14.3's FutureWarning that torch's `inline_inbuilt_nn_modules` is deprecated, and
+    TorchRL's INFO line for each replay storage it allocates. Nothing else is filtered."""
+    import logging
+    import warnings
+
+    warnings.filterwarnings("ignore", message=r".*inline_inbuilt_nn_modules is deprecated.*", category=FutureWarning)
+
+    class _StorageInit(logging.Filter):
+        def filter(self, record: logging.LogRecord) -> bool:
+            return not record.getMessage().startswith("Initialized LazyTensorStorage")
+
+    logging.getLogger("torchrl").addFilter(_StorageInit())

@@ -6,6 +6,7 @@ Each failure is one `ConfigError` line naming the key, its value and what is all
 from __future__ import annotations
 
 import importlib.util
+import math
 
 from omegaconf import DictConfig, OmegaConf
 
@@ -33,7 +34,22 @@ def check_device(name: str) -> None:
         raise ConfigError(f"device={name}: only cpu and cuda are supported")
 
 
+def _non_finite(tree, prefix: str = ""):
+    """The first key holding a NaN or infinite float, or None."""
+    for key, value in (tree.items() if isinstance(tree, dict) else enumerate(tree)):
+        if isinstance(value, dict | list):
+            found = _non_finite(value, f"{prefix}{key}.")
+            if found is not None:
+                return found
+        elif isinstance(value, float) and not math.isfinite(value):
+            return f"{prefix}{key}", value
+    return None
+
+
 def check_config(cfg: DictConfig) -> None:
+    bad = _non_finite(OmegaConf.to_container(cfg, resolve=True))
+    if bad is not None:  # no setting here is meant to be NaN or infinite; caught before iteration 1
+        raise ConfigError(f"{bad[0]}={bad[1]} is not a finite number")
     t, algo, env = cfg.trainer, cfg.algo, cfg.env
     for key in ("iterations", "eval_every", "eval_episodes", "final_eval_episodes", "log_every", "checkpoint_every"):
         _need(int(t[key]) >= 1, f"trainer.{key}", t[key], "an integer >= 1")

@@ -411,8 +411,9 @@ def progress_fields(run: Run) -> dict[str, str]:
 
 def diverged(run: Run, what: str, k: int) -> None:
     member = f" (member seed {run.members[k].seed})" if len(run.members) > 1 else ""
-    raise TrainingDiverged(f"iteration {run.iteration}{member}: {what}; the last good checkpoint is "
-                           f"{last_checkpoint(run.ckpt_dir)}")
+    last = last_checkpoint(run.ckpt_dir)
+    where = f"the last good checkpoint is {last}" if last is not None else "no checkpoint has been saved yet"
+    raise TrainingDiverged(f"iteration {run.iteration}{member}: {what}; {where}")
 
 
 def check_parameters(run: Run) -> None:
