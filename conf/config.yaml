@@ -35,9 +35,9 @@ hydra:
     output_dir_check:   # an unwritable output directory is one line, not a traceback
       _target_: rlpipe.hydra_callbacks.OutputDirCheck
   run:
-    dir: outputs/${now:%Y-%m-%d}/${now:%H-%M-%S}
+    dir: outputs/${now:%Y-%m-%d}/${now:%H-%M-%S-%f}  # microseconds: runs started in the same second get their own
   sweep:
-    dir: outputs/multirun/${now:%Y-%m-%d}/${now:%H-%M-%S}
+    dir: outputs/multirun/${now:%Y-%m-%d}/${now:%H-%M-%S-%f}
     subdir: ${hydra.job.num}
   job:
     chdir: false

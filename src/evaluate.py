@@ -19,10 +19,21 @@ from rlpipe import quiet_third_party
 from rlpipe.envs import make_env
 from rlpipe.evaluation import random_policy, run_episodes, successes
 from rlpipe.run_outputs import versions, write_json
-from rlpipe.saved_agents import AgentLoadError, load_agent
+from rlpipe.saved_agents import PRETRAINED_DIR, AgentLoadError, load_agent
 from rlpipe.video import record_episodes
 
 quiet_third_party()
+
+
+def portable_path(checkpoint: Path, cfg: DictConfig) -> str:
+    """The checkpoint as the report should name it: relative to its run, or the shipped agent's
+    name; never this machine's absolute path."""
+    base = Path(cfg.run) if cfg.run else PRETRAINED_DIR / cfg.pretrained
+    try:
+        relative = checkpoint.resolve().relative_to(base.resolve())
+    except ValueError:
+        return str(checkpoint)
+    return f"pretrained={cfg.pretrained}/{relative}" if cfg.pretrained else str(relative)
 
 
 def evaluate(cfg: DictConfig) -> dict:
@@ -44,7 +55,7 @@ def evaluate(cfg: DictConfig) -> dict:
     returns = episodes["returns"]
     success = run_cfg.env.get("success")  # absent from configs saved before env.success existed
     report = {
-        "source": str(cfg.run or f"pretrained={cfg.pretrained}"), "checkpoint": str(saved.checkpoint),
+        "source": str(cfg.run or f"pretrained={cfg.pretrained}"), "checkpoint": portable_path(saved.checkpoint, cfg),
         "checkpoint_iteration": saved.iteration, "policy": cfg.policy, "algo": run_cfg.algo.name,
         "env": run_cfg.env.name, "episodes": int(cfg.episodes), "seed": seed,
         "episode_seeds": [seed + i for i in range(cfg.episodes)],

@@ -145,3 +145,12 @@ def test_a_run_prints_no_known_third_party_noise(tmp_path):
                           capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr
     assert "inline_inbuilt_nn_modules" not in proc.stderr and "Initialized LazyTensorStorage" not in proc.stderr
+
+
+@pytest.mark.parametrize("override", ["+algo.unknown=1", "+algo.exploration.epsilon=0.1", "+env.gravity=1",
+                                      "+trainer.iters=5", "+nums_seeds=2"])
+def test_added_keys_that_nothing_reads_are_refused(tmp_path, override):
+    from rlpipe.trainer import train
+
+    with pytest.raises(ConfigError, match=r"is not a setting of this config"):
+        train(compose_config([*SMALL, override]), tmp_path / "run")

@@ -45,6 +45,7 @@ def test_evaluate_writes_the_report_and_repeats_exactly(dqn_run):
     assert saved["mean"] == pytest.approx(sum(saved["returns"]) / 4)
     assert saved["min"] <= saved["mean"] <= saved["max"] and 0 <= saved["success_rate"] <= 1
     assert saved["checkpoint_iteration"] == 300 and saved["policy"] == "trained"
+    assert saved["checkpoint"] == "checkpoints/iter_00000300.pt"  # relative to the run: no machine's path
     # The same command gives the same episodes; episode i alone, on a one-copy env seeded seed + i, too.
     assert evaluate(eval_config([f"run={dqn_run}", "episodes=4"]))["returns"] == saved["returns"]
     agent = load_agent(str(dqn_run)).agent
@@ -155,3 +156,13 @@ def test_shipped_agent_loads_and_beats_the_random_policy(name, tmp_path):
     trained = evaluate(eval_config([f"pretrained={name}", "episodes=5", f"out={tmp_path}"]))
     random = evaluate(eval_config([f"pretrained={name}", "episodes=5", "policy=random", f"out={tmp_path}"]))
     assert trained["mean"] > random["mean"] + 50, (trained["mean"], random["mean"])
+
+
+@pytest.mark.parametrize("name", pretrained_names())
+def test_shipped_reports_name_no_machines_paths(name):
+    from rlpipe.saved_agents import PRETRAINED_DIR
+
+    for path in (PRETRAINED_DIR / name).glob("*.json"):
+        text = path.read_text()
+        assert "/work/" not in text and "/home/" not in text and "/tmp/" not in text, path
+    assert json.loads((PRETRAINED_DIR / name / "eval.json").read_text())["checkpoint"] == f"pretrained={name}/policy.pt"

@@ -8,7 +8,7 @@ import pytest
 import torch
 from omegaconf import OmegaConf
 
-from conftest import CONF, SMALL, compose_config, flatten, run_train
+from conftest import CONF, ROOT, SMALL, compose_config, flatten, run_train
 from rlpipe.run_outputs import METRIC_COLUMNS, load_checkpoint, read_metrics
 from rlpipe.trainer import train
 
@@ -179,3 +179,33 @@ def test_final_policy_choice_does_not_change_training(tmp_path):
     assert runs["best_eval"]["last_policy_return"] == runs["last"]["last_policy_return"]
     assert runs["last"]["final_return_mean"] == runs["last"]["last_policy_return"]["mean"]
     assert runs["best_eval"]["final_return_mean"] == runs["best_eval"]["best_eval_policy_return"]["mean"]
+
+
+def test_runs_started_together_each_get_their_own_directory(tmp_path):
+    """`for s in 0 1 2 3; do python src/train.py seed=$s & done`: four runs, four directories, each
+    with its own seed in its config and its summary."""
+    import subprocess
+    import sys
+
+    small = [*SMALL, "trainer.iterations=50", "trainer.eval_every=50", "trainer.checkpoint_every=50"]
+    procs = [subprocess.Popen([sys.executable, str(ROOT / "src" / "train.py"), *small, f"seed={s}"], cwd=tmp_path,
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True) for s in range(4)]
+    for p in procs:
+        assert p.wait(timeout=300) == 0, p.stderr.read()[-2000:]
+    runs = sorted(p.parent for p in (tmp_path / "outputs").glob("*/*/summary.json"))
+    assert len(runs) == 4
+    seeds = sorted(json.loads((r / "summary.json").read_text())["seed"] for r in runs)
+    assert seeds == [0, 1, 2, 3]
+    for r in runs:
+        assert f"seed: {json.loads((r / 'summary.json').read_text())['seed']}\n" in (r / "config.yaml").read_text()
+
+
+def test_a_new_run_never_writes_into_a_directory_holding_a_run(tmp_path):
+    from rlpipe.agent import ConfigError
+
+    cfg = _small_cfg(["trainer.iterations=50", "trainer.eval_every=50"])
+    train(cfg, tmp_path / "run")
+    before = (tmp_path / "run" / "metrics.csv").read_text()
+    with pytest.raises(ConfigError, match="already holds a run: a new run never writes into it"):
+        train(cfg, tmp_path / "run")
+    assert (tmp_path / "run" / "metrics.csv").read_text() == before

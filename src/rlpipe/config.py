@@ -11,6 +11,7 @@ import math
 from omegaconf import DictConfig, OmegaConf
 
 from rlpipe.agent import ConfigError
+from rlpipe.schema import ALGO_SCHEMAS, Config, EnvConfig, TrainerConfig, unknown_key
 
 
 def _need(ok: bool, key: str, value, allowed: str) -> None:
@@ -47,7 +48,14 @@ def _non_finite(tree, prefix: str = ""):
 
 
 def check_config(cfg: DictConfig) -> None:
-    bad = _non_finite(OmegaConf.to_container(cfg, resolve=True))
+    tree = OmegaConf.to_container(cfg, resolve=True)
+    for key, schema in (("", Config), ("trainer.", TrainerConfig), ("env.", EnvConfig),
+                        ("algo.", ALGO_SCHEMAS.get(tree.get("algo", {}).get("name")))):
+        node = tree if not key else tree.get(key[:-1], {})
+        typo = unknown_key(node, schema, key) if schema is not None else None
+        if typo is not None:
+            raise ConfigError(f"{typo} is not a setting of this config (a misspelled or unused key?)")
+    bad = _non_finite(tree)
     if bad is not None:  # no setting here is meant to be NaN or infinite; caught before iteration 1
         raise ConfigError(f"{bad[0]}={bad[1]} is not a finite number")
     t, algo, env = cfg.trainer, cfg.algo, cfg.env

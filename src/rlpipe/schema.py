@@ -7,6 +7,7 @@ their defaults list (`config_schema`, `algo/dqn_schema`, `algo/a2c_schema`, `env
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -136,6 +137,24 @@ class Config:
     env: Any = MISSING
     collector: Any = MISSING  # TorchRL collector arguments: passed through to it as they are
     logger: Any = MISSING
+
+
+ALGO_SCHEMAS = {"dqn": DQNConfig, "a2c": A2CConfig}
+
+
+def unknown_key(node: dict, schema: type, prefix: str = "") -> str | None:
+    """The first key of `node` that `schema` (a dataclass) does not declare, recursing into nested
+    dataclass fields: Hydra's `+key=value` adds keys even to a typed config, where a typo must fail."""
+    fields = {f.name: f for f in dataclasses.fields(schema)}
+    for key, value in node.items():
+        if key not in fields:
+            return f"{prefix}{key}"
+        sub = fields[key].default_factory if fields[key].default_factory is not dataclasses.MISSING else None
+        if isinstance(value, dict) and sub is not None and dataclasses.is_dataclass(sub):
+            found = unknown_key(value, sub, f"{prefix}{key}.")
+            if found is not None:
+                return found
+    return None
 
 
 def register() -> None:

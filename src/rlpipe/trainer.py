@@ -13,6 +13,7 @@ each member's summary).
 
 from __future__ import annotations
 
+import os
 import random
 import signal
 import sys
@@ -257,6 +258,7 @@ def setup(cfg: DictConfig, run_dir: Path, resume: bool, member_seeds: list[int] 
     try:
         run_dir.mkdir(parents=True, exist_ok=True)
         if not resume:
+            claim(run_dir)
             write_config(run_dir, cfg)
             for m in members if several else []:  # each member's config: a one-seed run of the recipe
                 write_config(m.dir, OmegaConf.merge(cfg, {"seed": m.seed, "num_seeds": 1}))
@@ -323,6 +325,16 @@ def setup(cfg: DictConfig, run_dir: Path, resume: bool, member_seeds: list[int] 
             print("resume: these envs start new episodes (their simulator state cannot be saved)", file=sys.stderr)
         set_rng_state(resumed["rng"])
     return run
+
+
+def claim(run_dir: Path) -> None:
+    """A new run takes its directory for itself, atomically: a directory that holds (or is being
+    given) another run is refused, never written into; only `resume=` continues a run."""
+    try:
+        os.close(os.open(run_dir / ".run", os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644))
+    except FileExistsError:
+        raise ConfigError(f"{run_dir} already holds a run: a new run never writes into it (continue that one "
+                          f"with resume={run_dir}, or give this one another hydra.run.dir)") from None
 
 
 def write_config(directory: Path, cfg: DictConfig) -> None:
