@@ -46,9 +46,9 @@ def main(cfg: DictConfig) -> float:
     except CollectorFailed as err:
         print(f"collector failed: {err}", file=sys.stderr)
         sys.exit(4)
-    except TrainingInterrupted as err:  # SIGINT / SIGTERM: saved, a clean stop
+    except TrainingInterrupted as err:  # SIGINT / SIGTERM: saved, resumable, not finished
         print(str(err), file=sys.stderr)
-        sys.exit(0)
+        sys.exit(128 + err.signum)
     except OSError as err:  # e.g. a full disk while saving: the message names the last good checkpoint
         print(f"error: {err}", file=sys.stderr)
         sys.exit(1)

@@ -49,7 +49,7 @@ def test_sigterm_saves_a_checkpoint_and_exits_cleanly(tmp_path):
     _wait_for_checkpoint(run, proc)
     proc.send_signal(signal.SIGTERM)
     out, err = proc.communicate(timeout=120)
-    assert proc.returncode == 0, err[-2000:]
+    assert proc.returncode == 128 + signal.SIGTERM, err[-2000:]  # resumable, not finished: 143
     assert f"resume with\n  python src/train.py resume={run}" in err
     latest = sorted((run / "checkpoints").glob("iter_*.pt"))[-1]
     state = load_checkpoint(latest)
@@ -180,3 +180,54 @@ def test_resume_without_a_checkpoint_is_one_line(tmp_path):
     proc = run_train([f"resume={tmp_path}/nothing"], cwd=tmp_path)
     assert proc.returncode == 2 and proc.stderr.strip().splitlines()[-1] == (
         f"config error: resume={tmp_path}/nothing is not a run directory: it has no config.yaml")
+
+
+@pytest.mark.parametrize("damage", ["truncate", "garbage", "pickle"])
+def test_resume_sets_a_bad_latest_checkpoint_aside_and_continues_from_the_one_before(tmp_path, damage):
+    from rlpipe.trainer import train
+
+    cfg = compose_config([*SMALL, "trainer.iterations=300", "trainer.checkpoint_every=100"])
+    train(cfg, tmp_path / "run")
+    (tmp_path / "run" / "summary.json").unlink()
+    latest = tmp_path / "run" / "checkpoints" / "iter_00000300.pt"
+    if damage == "truncate":
+        latest.write_bytes(latest.read_bytes()[:1000])
+    elif damage == "garbage":
+        latest.write_bytes(b"not a checkpoint at all")
+    else:  # a crafted pickle: weights_only refuses it, nothing runs
+        import pickle
+
+        latest.write_bytes(pickle.dumps(os.system))
+    proc = run_train([f"resume={tmp_path / 'run'}"], cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    notes = [line for line in proc.stderr.splitlines() if line.startswith("resume: ")]
+    assert len(notes) == 1 and "iter_00000300.pt" in notes[0] and "trying the checkpoint before it" in notes[0]
+    assert "resuming" in proc.stderr and "from iter_00000200.pt" in proc.stderr
+    assert (tmp_path / "run" / "checkpoints" / "iter_00000300.pt.unreadable").exists()
+    assert json.loads((tmp_path / "run" / "summary.json").read_text())["iterations"] == 300
+    _assert_metrics_continuous(tmp_path / "run", 300)
+
+
+def _tmpfs(path: Path, size: str) -> bool:
+    path.mkdir()
+    return subprocess.run(["mount", "-t", "tmpfs", "-o", f"size={size}", "tmpfs", str(path)],
+                          capture_output=True).returncode == 0
+
+
+def test_a_full_disk_during_a_checkpoint_is_one_line_and_leaves_the_run_resumable(tmp_path):
+    """A real 3 MB filesystem (tmpfs; needs the right to mount), not a mocked OSError."""
+    disk = tmp_path / "disk"
+    if not _tmpfs(disk, "3m"):
+        pytest.skip("cannot mount a tmpfs here")
+    try:
+        run = disk / "run"  # each checkpoint holds the 20k-row buffer (~0.8 MB): the fourth does not fit
+        proc = run_train([*SMALL, "algo.buffer_size=20000", "trainer.iterations=2000", "trainer.checkpoint_every=100",
+                          "trainer.keep_checkpoints=10", f"hydra.run.dir={run}"], cwd=tmp_path)
+        assert proc.returncode == 1, proc.stderr[-2000:]
+        last_line = proc.stderr.strip().splitlines()[-1]
+        assert last_line.startswith("error: could not save the checkpoint at iteration ")
+        assert "the last good one is " in last_line and "Traceback" not in proc.stderr
+        good = Path(last_line.rsplit("the last good one is ", 1)[1])
+        assert load_checkpoint(good)["iteration"] > 0 and not list(run.glob("**/*.tmp"))
+    finally:
+        subprocess.run(["umount", str(disk)], check=False)

@@ -31,7 +31,12 @@ class CollectorFailed(RuntimeError):
 
 
 class TrainingInterrupted(RuntimeError):
-    """SIGINT or SIGTERM: a checkpoint was saved; the message says how to resume."""
+    """SIGINT or SIGTERM: a checkpoint was saved; the message says how to resume. The process exits
+    with 128 + the signal's number (130, 143), as a shell reports a process the signal stopped."""
+
+    def __init__(self, message: str, signum: int):
+        super().__init__(message)
+        self.signum = signum
 
 
 @dataclass

@@ -47,7 +47,6 @@ from rlpipe.run_outputs import (
     MetricsLog,
     atomic_write,
     last_checkpoint,
-    load_checkpoint,
     plot_curve,
     save_checkpoint,
     versions,
@@ -207,9 +206,16 @@ class Run:
                  "envs": env_state.collector_snapshot(self.collector, self.eval_env)}  # None: not restorable
         try:
             save_checkpoint(self.ckpt_dir / f"iter_{self.iteration:08d}.pt", state)
-        except OSError as err:  # full disk, lost permissions: the previous checkpoints are untouched
+        # Full disk, lost permissions: the previous checkpoints are untouched. torch's zip writer
+        # reports a full disk as a RuntimeError ("unexpected pos"), not an OSError.
+        except (OSError, RuntimeError) as err:
+            reason = getattr(err, "strerror", None) or str(err).strip().splitlines()[0]
+            if isinstance(err, RuntimeError):
+                reason = f"{reason}: the disk is probably full"
+            last = last_checkpoint(self.ckpt_dir)
             raise OSError(f"could not save the checkpoint at iteration {self.iteration} in {self.ckpt_dir} "
-                          f"({err.strerror}); the last good one is {last_checkpoint(self.ckpt_dir)}") from err
+                          f"({reason}); " + (f"the last good one is {last}" if last is not None else
+                                             "no checkpoint has been saved yet")) from err
         for old in sorted(self.ckpt_dir.glob("iter_*.pt"))[: -self.t.keep_checkpoints]:
             old.unlink()
 
@@ -235,7 +241,7 @@ def train(cfg: DictConfig, run_dir: Path, resume: bool = False, member_seeds: li
     loop(run)
     if run.stopped_by is not None and run.iteration < run.t.iterations:
         raise TrainingInterrupted(f"{run.stopped_by} at iteration {run.iteration}: checkpoint saved; resume with\n"
-                                  f"  python src/train.py resume={run_dir}")
+                                  f"  python src/train.py resume={run_dir}", int(signal.Signals[run.stopped_by]))
     return finish(run)
 
 
@@ -244,10 +250,7 @@ def setup(cfg: DictConfig, run_dir: Path, resume: bool, member_seeds: list[int] 
     ckpt_dir = run_dir / "checkpoints"
     resumed = None
     if resume:
-        latest = last_checkpoint(ckpt_dir)
-        if latest is None:
-            raise ConfigError(f"resume={run_dir}: there is no checkpoint to resume from in {ckpt_dir}")
-        resumed = load_checkpoint(latest)
+        latest, resumed = newest_readable_checkpoint(ckpt_dir, run_dir)
         member_seeds = resumed["member_seeds"]
         print(f"resuming {run_dir} from {latest.name} (iteration {resumed['iteration']})", file=sys.stderr)
     seeds = list(member_seeds) if member_seeds is not None else [cfg.seed + k for k in range(cfg.num_seeds)]
@@ -335,6 +338,27 @@ def claim(run_dir: Path) -> None:
     except FileExistsError:
         raise ConfigError(f"{run_dir} already holds a run: a new run never writes into it (continue that one "
                           f"with resume={run_dir}, or give this one another hydra.run.dir)") from None
+
+
+def newest_readable_checkpoint(ckpt_dir: Path, run_dir: Path) -> tuple[Path, dict]:
+    """The newest checkpoint that reads back as one; a corrupt, truncated or crafted newer one is
+    named in one line and set aside (renamed `*.unreadable`), and the one before it is tried."""
+    from rlpipe.saved_agents import AgentLoadError, read_checkpoint
+
+    candidates = sorted(ckpt_dir.glob("iter_*.pt"), reverse=True)
+    if not candidates:
+        raise ConfigError(f"resume={run_dir}: there is no checkpoint to resume from in {ckpt_dir}")
+    for path in candidates:
+        try:
+            state = read_checkpoint(path)
+            if "agent" not in state or "member_seeds" not in state:
+                raise AgentLoadError(f"{path} is not a full training checkpoint")
+            return path, state
+        except AgentLoadError as err:
+            path.rename(path.with_name(path.name + ".unreadable"))
+            print(f"resume: {err}; set aside as {path.name}.unreadable, trying the checkpoint before it",
+                  file=sys.stderr)
+    raise ConfigError(f"resume={run_dir}: none of the {len(candidates)} checkpoints in {ckpt_dir} can be read")
 
 
 def write_config(directory: Path, cfg: DictConfig) -> None:
