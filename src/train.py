@@ -14,6 +14,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from rlpipe import quiet_third_party
 from rlpipe.agent import CollectorFailed, ConfigError, TrainingDiverged, TrainingInterrupted
+from rlpipe.run_outputs import RUN_LOG, attach_run_log
 from rlpipe.trainer import train
 
 quiet_third_party()
@@ -32,37 +33,44 @@ def run_config(cfg: DictConfig) -> tuple[DictConfig, Path, bool]:
     return OmegaConf.load(run_dir / "config.yaml"), run_dir, True
 
 
+def say(message: str, error: bool = False) -> None:
+    """To the console and to the run directory's train.log."""
+    print(message, file=sys.stderr if error else sys.stdout)
+    (RUN_LOG.error if error else RUN_LOG.info)(message)
+
+
 @hydra.main(version_base="1.3", config_path="../conf", config_name="config")
 def main(cfg: DictConfig) -> float:
+    attach_run_log()
     try:
         cfg, run_dir, resume = run_config(cfg)
         summary = train(cfg, run_dir, resume=resume)
     except ConfigError as err:
-        print(f"config error: {err}", file=sys.stderr)
+        say(f"config error: {err}", error=True)
         sys.exit(2)
     except TrainingDiverged as err:
-        print(f"training diverged: {err}", file=sys.stderr)
+        say(f"training diverged: {err}", error=True)
         sys.exit(3)
     except CollectorFailed as err:
-        print(f"collector failed: {err}", file=sys.stderr)
+        say(f"collector failed: {err}", error=True)
         sys.exit(4)
     except TrainingInterrupted as err:  # SIGINT / SIGTERM: saved, resumable, not finished
-        print(str(err), file=sys.stderr)
+        say(str(err), error=True)
         sys.exit(128 + err.signum)
     except OSError as err:  # e.g. a full disk while saving: the message names the last good checkpoint
-        print(f"error: {err}", file=sys.stderr)
+        say(f"error: {err}", error=True)
         sys.exit(1)
     if "members" in summary:  # several seeds: each member's final return, then over members
         seeds = summary["seeds"]
-        print(f"final greedy return over {summary['final_eval_episodes']} episodes of each of {len(seeds)} members "
-              f"(seeds {seeds[0]}..{seeds[-1]}): " + ", ".join(f"{v:.1f}" for v in summary["members"].values()))
-        print(f"{len(seeds)} members (seeds {seeds[0]}..{seeds[-1]}): mean {summary['final_return_mean']:.1f}, "
-              f"min {summary['final_return_min']:.1f}, max {summary['final_return_max']:.1f} "
-              f"({summary['seed_iterations_per_s']:.0f} seed-iterations/s); run dir: {run_dir}")
+        say(f"final greedy return over {summary['final_eval_episodes']} episodes of each of {len(seeds)} members "
+            f"(seeds {seeds[0]}..{seeds[-1]}): " + ", ".join(f"{v:.1f}" for v in summary["members"].values()))
+        say(f"{len(seeds)} members (seeds {seeds[0]}..{seeds[-1]}): mean {summary['final_return_mean']:.1f}, "
+            f"min {summary['final_return_min']:.1f}, max {summary['final_return_max']:.1f} "
+            f"({summary['seed_iterations_per_s']:.0f} seed-iterations/s); run dir: {run_dir}")
     else:
-        print(f"final greedy return over {summary['final_eval_episodes']} episodes: "
-              f"{summary['final_return_mean']:.1f} +- {summary['final_return_std']:.1f} "
-              f"({summary['iterations_per_s']:.0f} it/s); run dir: {run_dir}")
+        say(f"final greedy return over {summary['final_eval_episodes']} episodes: "
+            f"{summary['final_return_mean']:.1f} +- {summary['final_return_std']:.1f} "
+            f"({summary['iterations_per_s']:.0f} it/s); run dir: {run_dir}")
     return summary["final_return_mean"]  # the objective Hydra sweepers optimise (several seeds: their mean)
 
 

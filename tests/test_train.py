@@ -209,3 +209,22 @@ def test_a_new_run_never_writes_into_a_directory_holding_a_run(tmp_path):
     with pytest.raises(ConfigError, match="already holds a run: a new run never writes into it"):
         train(cfg, tmp_path / "run")
     assert (tmp_path / "run" / "metrics.csv").read_text() == before
+
+
+def test_the_run_directory_keeps_the_console_lines_in_train_log(tmp_path):
+    run = tmp_path / "run"
+    proc = run_train([*SMALL, "trainer.iterations=100", f"hydra.run.dir={run}"], cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    log = (run / "train.log").read_text()
+    assert "training algo=dqn on MountainCar-v0" in log and "iteration 100: eval return" in log
+    assert proc.stdout.strip().splitlines()[-1] in log  # the final result line
+    bad = run_train([*SMALL, "algo.lr=-1", f"hydra.run.dir={tmp_path}/bad"], cwd=tmp_path)
+    assert bad.returncode == 2
+    assert "config error: algo.lr=-1.0 is out of range" in (tmp_path / "bad" / "train.log").read_text()
+
+
+def test_more_workers_than_this_machine_can_open_files_for_is_one_line(tmp_path):
+    proc = run_train([*SMALL, "collector.num_workers=1000000", f"hydra.run.dir={tmp_path}/run"], cwd=tmp_path)
+    assert proc.returncode == 2
+    last = proc.stderr.strip().splitlines()[-1]
+    assert last.startswith("config error: collector.num_workers=1000000 is out of range: it must be at most")

@@ -72,6 +72,14 @@ def check_config(cfg: DictConfig) -> None:
     if "num_workers" in cfg.collector:
         _need(int(cfg.collector.num_workers) >= 1, "collector.num_workers", cfg.collector.num_workers,
               "an integer >= 1")
+        if "ray_address" not in cfg.collector:  # local worker processes: pipes and shared buffers each
+            import resource
+
+            files = resource.getrlimit(resource.RLIMIT_NOFILE)[0]
+            most = max(1, files // 32)  # an estimate (not measured): ~32 open files per TorchRL worker process
+            _need(int(cfg.collector.num_workers) <= most, "collector.num_workers", cfg.collector.num_workers,
+                  f"at most {most} here: this process may open {files} files and each worker process holds "
+                  f"pipes and shared buffers (ulimit -n raises it)")
     _need(int(env.max_episode_steps) >= 1, "env.max_episode_steps", env.max_episode_steps, "an integer >= 1")
 
     for key in ("lr", "actor.lr", "critic.lr"):

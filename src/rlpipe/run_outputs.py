@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import csv
 import json
+import logging
 import math
 import os
 import platform
@@ -20,6 +21,20 @@ import torch
 
 METRIC_COLUMNS = ["iteration", "frames", "loss", "epsilon", "eval_return_mean", "eval_return_std",
                   "wall_time_s", "iterations_per_s"]
+
+
+RUN_LOG = logging.getLogger("rlpipe.run")  # the run directory's train.log only (see attach_run_log)
+RUN_LOG.propagate = False
+
+
+def attach_run_log() -> None:
+    """Sends `RUN_LOG` to the file handlers Hydra's job logging set up (`<run dir>/train.log`) and not
+    to the console, which the entry points print to themselves: the run directory then keeps the
+    run's summary lines, evaluations, result and any error line."""
+    RUN_LOG.setLevel(logging.INFO)
+    for handler in logging.getLogger().handlers:
+        if isinstance(handler, logging.FileHandler) and handler not in RUN_LOG.handlers:
+            RUN_LOG.addHandler(handler)
 
 
 def atomic_write(path: Path, write: Callable[[Any], None], mode: str = "wb") -> None:

@@ -44,6 +44,7 @@ from rlpipe.members import (
     workers_to_member_major,
 )
 from rlpipe.run_outputs import (
+    RUN_LOG,
     MetricsLog,
     atomic_write,
     last_checkpoint,
@@ -190,6 +191,8 @@ class Run:
         returns = episode_returns(self.eval_env, self.agent.policy, self.cfg.env.max_episode_steps)
         returns = returns.reshape(len(self.members), -1)
         self.eval_mean, self.eval_std = returns.mean(1), returns.std(1)
+        RUN_LOG.info(f"iteration {self.iteration}: eval return " + ", ".join(
+            f"{m:.1f}" for m in self.eval_mean.tolist()) + (f" (seeds {self.seeds})" if len(self.members) > 1 else ""))
         for k, member in enumerate(self.members):
             if self.eval_mean[k] > member.best["eval_return_mean"]:  # a state dict copy: small
                 member.best.update(eval_return_mean=self.eval_mean[k].item(), iteration=self.iteration,
@@ -303,6 +306,9 @@ def setup(cfg: DictConfig, run_dir: Path, resume: bool, member_seeds: list[int] 
     )
     run = Run(cfg, t, run_dir, agent, collector, eval_env, members, make_update(agent, t.compile and agent.compilable),
               warmup_frames)
+    RUN_LOG.info(f"{'resuming' if resume else 'training'} algo={cfg.algo.name} on {cfg.env.name} "
+                 f"({cfg.env.get('backend', 'gymnasium')} backend), seeds {seeds}, {t.iterations} iterations of "
+                 f"{frames_per_batch // len(seeds)} frames per member, device {device}, in {run_dir}")
     # Resumed: rows logged after the checkpoint are dropped, as those iterations run again.
     for m in members:
         m.logger = instantiate(cfg.logger.backend, log_dir=str(m.dir)) if cfg.logger.backend else None
