@@ -65,6 +65,8 @@ def check_config(cfg: DictConfig) -> None:
         _need(int(t.video_every) >= 1, "trainer.video_every", t.video_every, "an integer >= 1 or null")
     _need(t.final_policy in ("best_eval", "last"), "trainer.final_policy", t.final_policy, "best_eval or last")
     _need(int(env.num_envs) >= 1, "env.num_envs", env.num_envs, "an integer >= 1")
+    _need(env.get("backend", "gymnasium") in ("torch", "gymnasium"), "env.backend", env.get("backend"),
+          "torch or gymnasium")
     check_device(cfg.get("device", "cpu"))
     _need(int(cfg.get("num_seeds", 1)) >= 1, "num_seeds", cfg.get("num_seeds"), "an integer >= 1")
     if "ray_address" in cfg.collector and importlib.util.find_spec("ray") is None:
