@@ -211,3 +211,15 @@ def test_several_seeds_refuse_what_they_cannot_do_in_one_line(tmp_path):
         train(compose_config([*A2C_SMALL, "num_seeds=2", "algo.actor.network=gru"]), tmp_path / "b")
     with pytest.raises(ConfigError, match="num_seeds=0"):
         train(compose_config([*SMALL, "num_seeds=0"]), tmp_path / "c")
+
+
+def test_first_layer_l2_decays_the_stacked_first_layer():
+    from rlpipe.algos.a2c import first_layer_l2
+
+    _, _, stacked, _ = _agents(["algo=a2c", "env=cartpole", "algo.actor.l2=0.01"], seeds=[0, 1])
+    actor = stacked.policy
+    decayed, rest = first_layer_l2(actor, 0.01)
+    first = next(m for m in actor.modules() if isinstance(m, StackedLinear))
+    assert decayed["params"] == [first.weight] and decayed["weight_decay"] == 0.02
+    assert all(p is not first.weight for p in rest["params"])
+    assert len(rest["params"]) == len(list(actor.parameters())) - 1

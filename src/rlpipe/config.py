@@ -11,7 +11,7 @@ import math
 from omegaconf import DictConfig, OmegaConf
 
 from rlpipe.agent import ConfigError
-from rlpipe.schema import ALGO_SCHEMAS, Config, EnvConfig, TrainerConfig, unknown_key
+from rlpipe.schema import ALGO_SCHEMAS, Config, EnvConfig, unknown_key
 
 
 def _need(ok: bool, key: str, value, allowed: str) -> None:
@@ -49,7 +49,8 @@ def _non_finite(tree, prefix: str = ""):
 
 def check_config(cfg: DictConfig) -> None:
     tree = OmegaConf.to_container(cfg, resolve=True)
-    for key, schema in (("", Config), ("trainer.", TrainerConfig), ("env.", EnvConfig),
+    # Config's own check recurses into trainer.*; algo and env are typed by their group's schema.
+    for key, schema in (("", Config), ("env.", EnvConfig),
                         ("algo.", ALGO_SCHEMAS.get(tree.get("algo", {}).get("name")))):
         node = tree if not key else tree.get(key[:-1], {})
         typo = unknown_key(node, schema, key) if schema is not None else None

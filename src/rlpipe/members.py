@@ -92,8 +92,6 @@ def stack_members(modules: list[nn.Module]) -> nn.Module:
         for name, _ in first.named_children():
             setattr(first, name, stack_members([getattr(m, name) for m in modules]))
         return first
-    if isinstance(first, nn.Linear):
-        return StackedLinear(modules)
     network = _stack_layers(modules)
     if type(network) is nn.Sequential:
         network.__class__ = MemberMajorSequential
@@ -101,18 +99,22 @@ def stack_members(modules: list[nn.Module]) -> nn.Module:
     return network  # other networks (e.g. A2C's Gaussian heads) view each StackedLinear's input
 
 
+def _stacked_keys(module: nn.Module) -> set[str]:
+    """The state-dict keys of `module` that carry a leading member dim (its StackedLinears')."""
+    return {f"{name}.{p}" if name else p for name, m in module.named_modules() if isinstance(m, StackedLinear)
+            for p in ("weight", "bias")}
+
+
 def member_state_dict(module: nn.Module, k: int) -> dict[str, torch.Tensor]:
     """Member k's state dict of a stacked module: what the same module built for one seed holds
     (copies on the CPU, so saved files load anywhere)."""
-    stacked = {f"{name}.{p}" if name else p for name, m in module.named_modules() if isinstance(m, StackedLinear)
-               for p in ("weight", "bias")}
+    stacked = _stacked_keys(module)
     return {key: (t[k] if key in stacked else t).detach().cpu().clone() for key, t in module.state_dict().items()}
 
 
 def load_member_state_dict(module: nn.Module, k: int, state: dict[str, torch.Tensor]) -> None:
     """Writes a one-seed state dict (`member_state_dict`'s form) into member k of a stacked module."""
-    stacked = {f"{name}.{p}" if name else p for name, m in module.named_modules() if isinstance(m, StackedLinear)
-               for p in ("weight", "bias")}
+    stacked = _stacked_keys(module)
     with torch.no_grad():
         for key, t in module.state_dict(keep_vars=True).items():
             (t[k] if key in stacked else t).copy_(state[key])

@@ -34,7 +34,7 @@ class TrainerConfig:
 @dataclass
 class EnvConfig:
     name: str = MISSING
-    backend: str = "gymnasium"  # or torch: rlpipe/torch_envs.py (MountainCar-v0, CartPole-v1)
+    backend: str = "gymnasium"  # or torch: rlpipe/torch_envs.py (its TORCH_ENVS)
     kwargs: dict[str, Any] = field(default_factory=dict)
     max_episode_steps: int = MISSING
     num_envs: int = 1
@@ -160,6 +160,6 @@ def unknown_key(node: dict, schema: type, prefix: str = "") -> str | None:
 def register() -> None:
     cs = ConfigStore.instance()
     cs.store(name="config_schema", node=Config)
-    cs.store(group="algo", name="dqn_schema", node=DQNConfig)
-    cs.store(group="algo", name="a2c_schema", node=A2CConfig)
+    for name, node in ALGO_SCHEMAS.items():  # algo/<name>_schema, named first in conf/algo/<name>.yaml
+        cs.store(group="algo", name=f"{name}_schema", node=node)
     cs.store(group="env", name="env_schema", node=EnvConfig)

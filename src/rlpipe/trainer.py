@@ -320,7 +320,7 @@ def setup(cfg: DictConfig, run_dir: Path, resume: bool, member_seeds: list[int] 
         run.random_return = random_returns.reshape(len(seeds), -1).mean(1).tolist()
         run.evaluate()
         run.start = time.perf_counter()
-        log_row(run, loss=None, evaluated=True, rate=None)
+        log_row(run, loss=None, evaluated=True, wall_time=0.0, rate=None)
     else:
         run.random_return = resumed["random_return"]
         run.eval_mean, run.eval_std = (torch.tensor(x) for x in resumed["last_eval"])
@@ -371,17 +371,19 @@ def write_config(directory: Path, cfg: DictConfig) -> None:
     atomic_write(directory / "config.yaml", lambda f: f.write(OmegaConf.to_yaml(cfg, resolve=True)), mode="w")
 
 
-def log_row(run: Run, loss: torch.Tensor | None, evaluated: bool, rate: float | None) -> None:
-    """One metrics row per member: its own loss, evaluation and frames, the shared schedule values."""
+def log_row(run: Run, loss: torch.Tensor | None, evaluated: bool, wall_time: float,
+            rate: float | None) -> dict[str, float]:
+    """One metrics row per member: its own loss, evaluation and frames, the shared schedule values
+    (returned, for the progress bar)."""
     extra = run.agent.metrics()
     frames = run.frames // len(run.members)
-    for k, m in enumerate(run.members):
-        m.metrics.log({"iteration": run.iteration, "frames": frames,
-                       "loss": None if loss is None else loss[k].item(),
-                       "eval_return_mean": run.eval_mean[k].item() if evaluated else None,
-                       "eval_return_std": run.eval_std[k].item() if evaluated else None,
-                       "wall_time_s": time.perf_counter() - run.start if rate is not None else 0.0,
+    losses = [None] * len(run.members) if loss is None else loss.tolist()
+    means, stds = (run.eval_mean.tolist(), run.eval_std.tolist()) if evaluated else ([None] * len(run.members),) * 2
+    for m, member_loss_value, mean, std in zip(run.members, losses, means, stds, strict=True):
+        m.metrics.log({"iteration": run.iteration, "frames": frames, "loss": member_loss_value,
+                       "eval_return_mean": mean, "eval_return_std": std, "wall_time_s": wall_time,
                        "iterations_per_s": rate, **extra})
+    return extra
 
 
 def loop(run: Run) -> None:
@@ -425,9 +427,9 @@ def loop(run: Run) -> None:
                 now = time.perf_counter()
                 rate = (run.iteration - last_iteration) / (now - last_time)
                 last_iteration, last_time = run.iteration, now
-                log_row(run, loss, evaluated, rate)
+                extra = log_row(run, loss, evaluated, now - run.start, rate)
                 bar.update(run.iteration - bar.n)
-                bar.set_postfix(progress_fields(run))
+                bar.set_postfix(progress_fields(run, extra))
             if t.video_every and run.iteration % t.video_every == 0:  # only this env renders (rendering is slow)
                 m = run.members[0]
                 record_episodes(run.cfg.env, run.solo_policy(0), m.dir / "videos" / f"iter_{run.iteration:08d}",
@@ -444,11 +446,11 @@ def loop(run: Run) -> None:
         m.metrics.close()
 
 
-def progress_fields(run: Run) -> dict[str, str]:
+def progress_fields(run: Run, extra: dict[str, float]) -> dict[str, str]:
     fields = {"eval_return": f"{run.eval_mean.mean().item():.1f}"}
     if len(run.members) > 1:  # the members' mean and their worst
         fields["min"] = f"{run.eval_mean.min().item():.1f}"
-    return fields | {k: f"{v:.3f}" for k, v in run.agent.metrics().items()}
+    return fields | {k: f"{v:.3f}" for k, v in extra.items()}
 
 
 def diverged(run: Run, what: str, k: int) -> None:

@@ -107,7 +107,7 @@ def first_layer_l2(module: nn.Module, l2: float) -> list[dict]:
     if l2 == 0:
         return [{"params": params}]
     first = next(m for m in module.modules() if isinstance(m, nn.Linear | StackedLinear | nn.LSTM | nn.GRU))
-    decayed = [first.weight] if isinstance(first, nn.Linear) else [first.weight_ih_l0]
+    decayed = [first.weight] if isinstance(first, nn.Linear | StackedLinear) else [first.weight_ih_l0]
     rest = [p for p in params if all(p is not d for d in decayed)]
     return [{"params": decayed, "weight_decay": 2 * l2}, {"params": rest}]
 
