@@ -32,7 +32,7 @@ def build(overrides: list[str]):
     with initialize_config_dir(config_dir=str(ROOT / "conf"), version_base="1.3"):
         cfg = compose("config", overrides=overrides)
     env = make_env(cfg.env, train=True, seed=0)
-    agent = get_method(cfg.algo.builder)(cfg.algo, env, total_updates=10)
+    agent = get_method(cfg.algo.builder)(cfg.algo, env, iterations=10)
     if agent.replay_buffer is not None:  # fill it to capacity with real transitions
         chunk = env.rollout(1000, break_when_any_done=False).reshape(-1)
         chunk = agent.postproc(chunk) if agent.postproc is not None else chunk

@@ -36,7 +36,7 @@ def hand_collected_loop(cfg, updates: int, num_envs: int = 4, capacity: int = 10
     from rlpipe.trainer import make_update
 
     epsilon = final_epsilon(cfg)
-    agent = make_agent(cfg.algo, make_env(cfg.env, train=True, seed=seed), total_updates=updates)
+    agent = make_agent(cfg.algo, make_env(cfg.env, train=True, seed=seed), iterations=updates)
     q_net = agent.policy.module[0].module  # the MLP inside QValueActor
     update = make_update(agent, compile=True)
     storage = agent.replay_buffer.storage

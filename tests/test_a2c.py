@@ -15,7 +15,7 @@ from rlpipe.trainer import make_update
 def _agent(env_name="cartpole", overrides=()):
     cfg = compose_config(["algo=a2c", f"env={env_name}", "env.num_envs=1", *overrides])
     env = make_env(cfg.env, train=True, seed=0)
-    return make_agent(cfg.algo, env, total_updates=10), env, cfg
+    return make_agent(cfg.algo, env, iterations=10), env, cfg
 
 
 def test_returns_and_advantages_match_a_hand_computation():
@@ -161,7 +161,7 @@ def test_recurrent_actor_state_is_carried_and_reset_by_the_collector(network, st
 
     torch.manual_seed(0)
     cfg = compose_config(["algo=a2c", "env=cartpole", "env.num_envs=2", f"algo.actor.network={network}"])
-    agent = make_agent(cfg.algo, make_env(cfg.env, train=True, seed=0), total_updates=10)
+    agent = make_agent(cfg.algo, make_env(cfg.env, train=True, seed=0), iterations=10)
     env = make_env(cfg.env, train=True, seed=0, policy_transforms=agent.env_transforms)
     collector = Collector(env, agent.collect_policy, frames_per_batch=2 * 100, total_frames=200)
     batch = next(iter(collector))
@@ -218,7 +218,7 @@ def test_worker_batches_stack_workers_with_distinct_seeds_and_current_weights():
     from hydra.utils import instantiate
 
     cfg = compose_config(["algo=a2c", "env=lunarlander_continuous", "env.num_envs=2", "collector.num_workers=2"])
-    agent = make_agent(cfg.algo, make_env(cfg.env, train=True, seed=0), total_updates=10)
+    agent = make_agent(cfg.algo, make_env(cfg.env, train=True, seed=0), iterations=10)
     factories = [partial(make_env, cfg.env, train=True, seed=2 * w) for w in range(2)]  # as the trainer seeds them
     collector = instantiate(cfg.collector, _convert_="all", create_env_fn=factories, policy=agent.collect_policy,
                             frames_per_batch=2 * 2 * 16, total_frames=128)

@@ -17,7 +17,7 @@ from rlpipe.networks import init_tf_agents_q_network, keras_variance_scaling_, m
 def _agent(overrides=()):
     cfg = compose_config(["env.num_envs=1", *overrides])
     env = make_env(cfg.env, train=True, seed=0)
-    return make_agent(cfg.algo, env, total_updates=1000), env
+    return make_agent(cfg.algo, env, iterations=1000), env
 
 
 @pytest.mark.parametrize("steps, expected", [(0, 1.0), (12_500, 0.505), (25_000, 0.01), (30_000, 0.01)])
@@ -87,7 +87,7 @@ def test_dqn_refuses_continuous_actions():
                           "env.backend=gymnasium", "env.reward_shaping=null", "env.max_episode_steps=999"])
     env = make_env(cfg.env, train=True, seed=0)
     with pytest.raises(ConfigError, match="discrete action space"):
-        make_agent(cfg.algo, env, total_updates=10)
+        make_agent(cfg.algo, env, iterations=10)
 
 
 def _online_and_target(loss):

@@ -34,17 +34,22 @@ def _agents(overrides, seeds):
     env = make_env(cfg.env, train=True, seed=0)
     build = get_method(cfg.algo.builder)
     torch.manual_seed(0)
-    stacked = build(cfg.algo, env, total_updates=10, seeds=seeds)
-    solo = build(cfg.algo, env, total_updates=10)
+    stacked = build(cfg.algo, env, iterations=10, seeds=seeds)
+    solo = build(cfg.algo, env, iterations=10)
     return cfg, env, stacked, solo
 
 
 def _load_member(solo, stacked, k, members):
     """Member k's networks and target networks (every tensor of the loss with a leading member dim)."""
     own = solo.loss.state_dict()
-    sliced = {key: (t[k] if t.shape[:1] == (members,) and t.shape[1:] == own[key].shape else t)
-              for key, t in stacked.loss.state_dict().items()}
-    solo.loss.load_state_dict(sliced)
+
+    def member(key, t):
+        t = t.movedim(stacked.member_dim(key), 0) if t.dim() else t
+        if t.shape[:1] == (members,) and t.shape[1:] in (own[key].shape, (1, *own[key].shape)):
+            return t[k].reshape(own[key].shape)
+        return t
+
+    solo.loss.load_state_dict({key: member(key, t) for key, t in stacked.loss.state_dict().items()})
 
 
 def _transitions(n: int, obs: int, actions: int, seed: int) -> TensorDict:
@@ -74,21 +79,58 @@ def _a2c_segments(members, per_member, obs, actions):
     return data
 
 
+def _ppo_rows(members, per_member, obs, actions):
+    """Fresh-batch rows as PPO's minibatches hold them: with the log-probabilities the collector
+    sampled with, and GAE's advantages, value targets and values."""
+    data = _transitions(members * per_member, obs, actions, seed=5)
+    g = torch.Generator().manual_seed(6)
+    data["action_log_prob"] = -torch.rand(data.shape[0], generator=g) * 2
+    data["advantage"] = torch.randn(data.shape[0], 1, generator=g)
+    data["advantage"][per_member:2 * per_member] *= 30
+    data["value_target"] = torch.randn(data.shape[0], 1, generator=g)
+    data["state_value"] = data["value_target"] + torch.randn(data.shape[0], 1, generator=g)  # value clipping's
+    return data
+
+
+def _sac_rows(members, per_member, obs, actions):
+    data = _transitions(members * per_member, obs, 2, seed=8)
+    data["action"] = torch.rand(data.shape[0], 1, generator=torch.Generator().manual_seed(9)) * 4 - 2
+    data["next", "reward"][per_member:2 * per_member] *= 100
+    return data
+
+
+@pytest.fixture
+def fixed_noise(monkeypatch):
+    """Normal.rsample's noise as a function of its mean (sin(1000 loc)), not of an RNG's position:
+    a member and its one-seed agent then draw the same noise for the same rows, though the stacked
+    call draws all members' noise at once."""
+    monkeypatch.setattr(torch.distributions.Normal, "rsample",
+                        lambda self, sample_shape=(): self.loc + torch.sin(1e3 * self.loc) * self.scale)
+
+
 @pytest.mark.parametrize("overrides,make_batch", [
     (["algo=dqn", "env=mountaincar"], _dqn_rows),
     (["algo=dqn", "env=cartpole", "algo.max_grad_norm=0.01"], _dqn_rows),  # clipping binds: per member
     (["algo=a2c", "env=cartpole", "algo.max_grad_norm=0.05", "env.num_envs=2"], _a2c_segments),
+    (["algo=ppo", "env=cartpole", "algo.max_grad_norm=0.05", "algo.clip_value=0.2"], _ppo_rows),
+    (["algo=sac", "env=pendulum", "algo.max_grad_norm=0.5", "algo.actor.num_cells=[16]",
+      "algo.critic.num_cells=[16]"], _sac_rows),
 ])
-def test_a_members_update_equals_the_one_network_update_on_its_rows(overrides, make_batch):
+def test_a_members_update_equals_the_one_network_update_on_its_rows(overrides, make_batch, fixed_noise):
     """Gradient (clipped where configured), loss and Adam step of member k on its rows of one batch
     are those of a one-seed agent with member k's weights on the same rows."""
     members, per_member = 3, 32
     cfg, env, stacked, solo = _agents(overrides, seeds=[0, 1, 2])
-    obs, actions = int(env.observation_spec["observation"].shape[-1]), int(env.action_spec.space.n)
+    obs = int(env.observation_spec["observation"].shape[-1])
+    actions = int(env.action_spec.space.n) if hasattr(env.action_spec.space, "n") else 0
     data = make_batch(members, per_member, obs, actions)
     rows = data.shape[0] // members
+    if cfg.algo.name == "sac":  # the members' temperatures apart (they start equal), so sharing one shows
+        stacked.loss.log_alpha.data = torch.tensor([[-1.0], [0.0], [0.7]])
     before = {k: v.clone() for k, v in stacked.loss.state_dict().items()}
-    losses = make_update(stacked, compile=False)(data)
+    # SAC's members take their batches [K, M] (one temperature each); the others flat, member-major.
+    layout = (lambda d: d.reshape(members, -1)) if cfg.algo.name == "sac" else (lambda d: d)
+    losses = make_update(stacked, compile=False)(layout(data))
     assert losses.shape == (members,)
     stacked_grads, after = _grads(stacked), {k: v.clone() for k, v in stacked.loss.state_dict().items()}
     for k in range(members):
@@ -97,11 +139,16 @@ def test_a_members_update_equals_the_one_network_update_on_its_rows(overrides, m
         solo.optimizer.state.clear()  # fresh Adam moments, as the stacked optimizer's first step had
         loss = make_update(solo, compile=False)(data[k * rows:(k + 1) * rows])
         torch.testing.assert_close(loss, losses[k:k + 1], rtol=1e-5, atol=1e-6)
-        for g_stacked, g_solo in zip(stacked_grads, _grads(solo), strict=True):
-            torch.testing.assert_close(g_stacked[k], g_solo, rtol=1e-5, atol=1e-7)
+        names = [name for name, _ in stacked.loss.named_parameters()]
+        for name, g_stacked, g_solo in zip(names, stacked_grads, _grads(solo), strict=True):
+            torch.testing.assert_close(g_stacked.movedim(stacked.member_dim(name), 0)[k].reshape(g_solo.shape),
+                                       g_solo, rtol=1e-5, atol=1e-7, msg=name)
         for key, value in solo.loss.state_dict().items():
-            if after[key].shape[:1] == (members,) and after[key].shape[1:] == value.shape:
-                torch.testing.assert_close(after[key][k], value, rtol=1e-5, atol=1e-6, msg=key)
+            member = after[key].movedim(stacked.member_dim(key), 0) if after[key].dim() else after[key]
+            if member.shape[:1] == (members,) and member.shape[1:] in (value.shape, (1, *value.shape)):
+                torch.testing.assert_close(member[k].reshape(value.shape), value, rtol=1e-5, atol=1e-6, msg=key)
+            else:  # shared by all members (gamma, clip_epsilon, ...): as the one-seed agent's
+                torch.testing.assert_close(after[key], value, msg=key)
 
 
 def test_members_start_from_their_own_seeds_initial_weights():
@@ -109,17 +156,25 @@ def test_members_start_from_their_own_seeds_initial_weights():
 
     cfg = compose_config(["algo=dqn"])
     env = make_env(cfg.env, train=True, seed=0)
-    stacked = make_agent(cfg.algo, env, total_updates=1, seeds=[4, 9])
+    stacked = make_agent(cfg.algo, env, iterations=1, seeds=[4, 9])
     assert any(isinstance(m, StackedLinear) for m in stacked.policy.modules())
     for k, seed in enumerate([4, 9]):
         torch.manual_seed(seed)
-        solo = make_agent(cfg.algo, env, total_updates=1)
+        solo = make_agent(cfg.algo, env, iterations=1)
         mine = member_state_dict(stacked.policy, k)
         assert mine.keys() == solo.policy.state_dict().keys()
         assert all(torch.equal(mine[key], v) for key, v in solo.policy.state_dict().items())
 
 
-@pytest.mark.parametrize("overrides", [SMALL, A2C_SMALL])
+_BASE = [o for o in SMALL if not o.startswith("algo.")]
+PPO_SMALL = [*_BASE, "algo=ppo", "env=cartpole", "trainer.iterations=12", "trainer.eval_every=4", "trainer.log_every=2",
+             "env.num_envs=2", "algo.num_steps=16", "algo.batch_size=8", "algo.num_epochs=2"]
+SAC_SMALL = [*_BASE, "algo=sac", "env=pendulum", "trainer.iterations=40", "trainer.eval_every=10",
+             "trainer.log_every=5", "algo.init_random_frames=40", "algo.batch_size=16", "algo.buffer_size=1000",
+             "algo.actor.num_cells=[16]", "algo.critic.num_cells=[16]"]
+
+
+@pytest.mark.parametrize("overrides", [SMALL, A2C_SMALL, PPO_SMALL, SAC_SMALL], ids=["dqn", "a2c", "ppo", "sac"])
 def test_changing_one_members_seed_leaves_the_others_rows_unchanged(tmp_path, overrides):
     cfg = compose_config(overrides)
     train(cfg, tmp_path / "a", member_seeds=[0, 1, 2])
@@ -214,7 +269,7 @@ def test_several_seeds_refuse_what_they_cannot_do_in_one_line(tmp_path):
 
 
 def test_first_layer_l2_decays_the_stacked_first_layer():
-    from rlpipe.algos.a2c import first_layer_l2
+    from rlpipe.policies import first_layer_l2
 
     _, _, stacked, _ = _agents(["algo=a2c", "env=cartpole", "algo.actor.l2=0.01"], seeds=[0, 1])
     actor = stacked.policy

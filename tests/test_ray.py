@@ -34,7 +34,7 @@ def test_ray_batches_have_the_structure_of_the_local_collectors():
 
     cfgs = {name: compose_config(["algo=a2c", "env=lunarlander_continuous", "env.num_envs=2", *extra])
             for name, extra in (("ray", RAY), ("local", ["collector.num_workers=2"]))}
-    agent = make_agent(cfgs["local"].algo, make_env(cfgs["local"].env, train=True, seed=0), total_updates=10)
+    agent = make_agent(cfgs["local"].algo, make_env(cfgs["local"].env, train=True, seed=0), iterations=10)
     ray_batch, local_batch = _first_batch(cfgs["ray"], agent), _first_batch(cfgs["local"], agent)
     assert ray_batch.shape == local_batch.shape == (2, 2, 16)  # [worker, env copy, time]
     keys = [set(k for k in b.keys(True, True) if (k[0] if isinstance(k, tuple) else k) != "collector")

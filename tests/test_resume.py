@@ -83,7 +83,7 @@ def test_checkpoint_restores_every_part_of_the_training_state(tmp_path):
     cfg = compose_config([*SMALL, "trainer.iterations=250", "algo.target_update.period=30"])
     train(cfg, tmp_path / "run")
     state = load_checkpoint(tmp_path / "run" / "checkpoints" / "iter_00000250.pt")
-    fresh = make_agent(cfg.algo, make_env(cfg.env, train=True, seed=5), total_updates=10)
+    fresh = make_agent(cfg.algo, make_env(cfg.env, train=True, seed=5), iterations=10)
     fresh.load_state_dict(state["agent"])
     again = fresh.state_dict()
 
@@ -112,13 +112,17 @@ def test_checkpoint_restores_every_part_of_the_training_state(tmp_path):
     # 16 copies x 1 step + 4 updates: 4 minibatches from one replay draw
     ["env.num_envs=16", "algo.frames_per_batch=16", "algo.updates_per_batch=4", "trainer.iterations=120"],
     ["algo=a2c", "env=cartpole", "trainer.iterations=120", "env.num_envs=2", "algo.num_steps=8"],
+    ["algo=ppo", "env=cartpole", "trainer.iterations=120", "env.num_envs=2", "algo.num_steps=8", "algo.batch_size=4",
+     "algo.num_epochs=2", "algo.clip_end_factor=0.5", "algo.lr_end_factor=0.5"],
+    ["algo=sac", "env=pendulum", "trainer.iterations=120", "algo.init_random_frames=40", "algo.batch_size=16",
+     "algo.buffer_size=1000", "algo.actor.num_cells=[16]", "algo.critic.num_cells=[16]"],
 ])
 def test_resumed_run_ends_exactly_like_an_uninterrupted_one(tmp_path, overrides):
     """Interrupted after its first checkpoint and resumed, a single-process run ends with the same
     weights, metrics and eval numbers as the same run without interruption."""
     from rlpipe.trainer import train
 
-    small = [o for o in SMALL if not o.startswith("algo.")] if "algo=a2c" in overrides else SMALL
+    small = SMALL if "algo=" not in " ".join(overrides) else [o for o in SMALL if not o.startswith("algo.")]
     base = [*small, "trainer.iterations=300", "trainer.checkpoint_every=40", "trainer.eval_every=40",
             "trainer.log_every=20"]
     cfg = compose_config([*base, *overrides])

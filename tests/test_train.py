@@ -24,7 +24,7 @@ def test_end_to_end_run_leaves_every_output(tmp_path):
     assert "${" not in resolved and "MountainCar-v0" in resolved
 
     rows = read_metrics(run / "metrics.csv")
-    assert list(rows[0]) == METRIC_COLUMNS
+    assert list(rows[0]) == [*METRIC_COLUMNS, "epsilon"]  # then the algorithm's own
     assert [r["iteration"] for r in rows] == [0, 50, 100, 150, 200, 250, 300]
     evals = [r for r in rows if r["eval_return_mean"] is not None]
     assert [r["iteration"] for r in evals] == [0, 100, 200, 300]
@@ -88,7 +88,7 @@ def test_checkpoint_restores_the_policy(tmp_path):
     train(cfg, tmp_path / "run")
     state = load_checkpoint(tmp_path / "run" / "checkpoints" / "iter_00000120.pt")
     env = make_env(cfg.env, train=False, seed=0)
-    fresh = make_agent(cfg.algo, env, total_updates=1)
+    fresh = make_agent(cfg.algo, env, iterations=1)
     td = env.reset()
     before = fresh.policy(td.clone())["action_value"]
     fresh.load_state_dict(state["agent"])

@@ -2,20 +2,25 @@
 
 An algorithm (`rlpipe.algos.<name>.make_agent`) builds these parts from its config; the trainer
 only ever calls them. Off-policy algorithms bring a replay buffer and a target updater; on-policy
-ones leave both `None` and train on each fresh batch.
+ones leave both `None` and train on each fresh batch. What each iteration's gradient steps train on
+is the algorithm's too (`minibatches`): by default `updates_per_batch` replay draws, or the fresh
+batch that many times; PPO brings epochs of shuffled minibatches.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from typing import Any
 
 import torch
+from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModuleBase
 from torchrl.data import ReplayBuffer
 from torchrl.envs import Transform
 from torchrl.objectives import LossModule, TargetNetUpdater
+
+from rlpipe.members import split_member_draw
 
 
 class ConfigError(ValueError):
@@ -52,7 +57,8 @@ class Agent:
     target_updater: TargetNetUpdater | None = None
     schedules: list[Any] = field(default_factory=list)  # `.step()` once per gradient step
     max_grad_norm: float | None = None
-    metrics: Callable[[], dict[str, float]] = dict  # algorithm-specific values to log (e.g. epsilon)
+    # Algorithm-specific values to log: one for every member (DQN's epsilon) or a list, each member's own.
+    metrics: Callable[[], dict[str, float | list[float]]] = dict
     postproc: Callable | None = None  # applied by the collector to each batch (e.g. keep what replay needs)
     # Fresh transforms that every env the policy acts in needs (e.g. a recurrent state's primer);
     # a factory, because worker processes build their own envs.
@@ -61,6 +67,22 @@ class Agent:
     # Independent agents trained together (rlpipe/members.py): every batch, and every network's
     # parameters, lead with them member-major; frames_per_batch and init_random_frames count all.
     members: int = 1
+    # Where a loss parameter's member dim is (its name -> dim): first, unless e.g. an ensemble dim leads.
+    member_dim: Callable[[str], int] = lambda name: 0
+    # The collected batch -> what each of this iteration's gradient steps trains on (None: the default).
+    minibatches: Callable[[TensorDictBase], Iterable[TensorDictBase]] | None = None
+
+    def __post_init__(self):
+        if self.minibatches is None:
+            self.minibatches = self._replay_draws if self.replay_buffer is not None else self._fresh_batch
+
+    def _replay_draws(self, batch: TensorDictBase) -> tuple[TensorDictBase, ...]:
+        # One draw holds every update's minibatch: the buffer does not change between them, and each
+        # draw costs ~0.15 ms of replay-buffer overhead.
+        return split_member_draw(self.replay_buffer.sample(), self.members, self.updates_per_batch)
+
+    def _fresh_batch(self, batch: TensorDictBase) -> list[TensorDictBase]:
+        return [batch] * self.updates_per_batch
 
     def state_dict(self) -> dict[str, Any]:
         """Everything training changes: networks (target networks included), exploration counters,

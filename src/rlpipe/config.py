@@ -106,7 +106,27 @@ def check_config(cfg: DictConfig) -> None:
               "next_state or last_state")
     if "gae_lambda" in algo:
         _need(0 <= algo.gae_lambda <= 1, "algo.gae_lambda", algo.gae_lambda, "in [0, 1]")
-    _need(algo.updates_per_batch >= 1, "algo.updates_per_batch", algo.updates_per_batch, "an integer >= 1")
+    if "updates_per_batch" in algo:
+        _need(algo.updates_per_batch >= 1, "algo.updates_per_batch", algo.updates_per_batch, "an integer >= 1")
+    for key in ("num_epochs", "batch_size"):
+        if key in algo:
+            _need(algo[key] >= 1, f"algo.{key}", algo[key], "an integer >= 1")
+    if "clip_epsilon" in algo:
+        _need(0 < algo.clip_epsilon < 1, "algo.clip_epsilon", algo.clip_epsilon, "in (0, 1)")
+        _need(0 <= algo.clip_end_factor <= 1, "algo.clip_end_factor", algo.clip_end_factor, "in [0, 1]")
+    if algo.get("clip_value") is not None:
+        _need(algo.clip_value > 0, "algo.clip_value", algo.clip_value, "> 0 or null")
+    if "tau" in algo:
+        _need(0 < algo.tau <= 1, "algo.tau", algo.tau, "in (0, 1]")
+    if "alpha_init" in algo:
+        _need(algo.alpha_init > 0, "algo.alpha_init", algo.alpha_init, "> 0")
+        _need(algo.alpha_lr > 0, "algo.alpha_lr", algo.alpha_lr, "> 0")
+        te = algo.target_entropy
+        _need(te == "auto" or isinstance(te, int | float), "algo.target_entropy", te, "auto or a number")
+    for key in ("actor.activation", "critic.activation"):
+        if OmegaConf.select(algo, key) is not None:
+            _need(OmegaConf.select(algo, key) in ("relu", "tanh"), f"algo.{key}", OmegaConf.select(algo, key),
+                  "relu or tanh")
     if algo.get("max_grad_norm") is not None:
         _need(algo.max_grad_norm > 0, "algo.max_grad_norm", algo.max_grad_norm, "> 0 or null")
     if "lr_end_factor" in algo:

@@ -126,18 +126,21 @@ def member_loss(loss: torch.Tensor, members: int) -> torch.Tensor:
     return loss.reshape(members, -1).mean(-1)
 
 
-def clip_grad_norm_per_member(params: list[torch.Tensor], max_norm: float, members: int) -> torch.Tensor:
-    """`torch.nn.utils.clip_grad_norm_` for each member separately (stacked parameters, member dim
-    first): each member's gradient is scaled by min(1, max_norm / (its norm + 1e-6)), as torch
-    scales one network's. Returns the members' norms before clipping."""
-    grads = [p.grad for p in params if p.grad is not None]
+def clip_grad_norm_per_member(params: list[torch.Tensor], max_norm: float, members: int,
+                              dims: list[int] | None = None) -> torch.Tensor:
+    """`torch.nn.utils.clip_grad_norm_` for each member separately (stacked parameters, the member
+    dim first, or at `dims[i]` for parameter i): each member's gradient is scaled by
+    min(1, max_norm / (its norm + 1e-6)), as torch scales one network's. Returns the members' norms
+    before clipping."""
     if members == 1:  # torch's own: bitwise what one network's run did before the seed dimension
         return torch.nn.utils.clip_grad_norm_(params, max_norm).reshape(1)
-    norms = torch.stack([torch.linalg.vector_norm(g.reshape(members, -1), dim=1) for g in grads])
+    dims = [0] * len(params) if dims is None else dims
+    grads = [(p.grad, d) for p, d in zip(params, dims, strict=True) if p.grad is not None]
+    norms = torch.stack([torch.linalg.vector_norm(g.movedim(d, 0).reshape(members, -1), dim=1) for g, d in grads])
     total = torch.linalg.vector_norm(norms, dim=0)
     scale = (max_norm / (total + 1e-6)).clamp(max=1.0)
-    for g in grads:
-        g.mul_(scale.reshape(members, *([1] * (g.dim() - 1))))
+    for g, d in grads:
+        g.mul_(scale.reshape(*([1] * d), members, *([1] * (g.dim() - d - 1))))
     return total
 
 

@@ -19,6 +19,9 @@ def keras_variance_scaling_(linear: nn.Linear, scale: float = 2.0) -> None:
     nn.init.zeros_(linear.bias)
 
 
+ACTIVATIONS = {"relu": nn.ReLU, "tanh": nn.Tanh}
+
+
 def trunk(in_features: int, num_cells: list[int], activation=nn.ReLU) -> nn.Sequential:
     """Hidden layers only: Linear + activation for each width."""
     layers: list[nn.Module] = []

@@ -19,8 +19,8 @@ from typing import Any
 
 import torch
 
-METRIC_COLUMNS = ["iteration", "frames", "loss", "epsilon", "eval_return_mean", "eval_return_std",
-                  "wall_time_s", "iterations_per_s"]
+METRIC_COLUMNS = ["iteration", "frames", "loss", "eval_return_mean", "eval_return_std", "wall_time_s",
+                  "iterations_per_s"]  # then the algorithm's own (`Agent.metrics`, e.g. DQN's epsilon)
 
 
 RUN_LOG = logging.getLogger("rlpipe.run")  # the run directory's train.log only (see attach_run_log)
@@ -86,22 +86,24 @@ class MetricsLog:
     TorchRL's own `CSVLogger` writes one file per scalar; a single table is easier to read and plot.
     """
 
-    def __init__(self, path: Path, logger=None, keep_until_iteration: int | None = None):
+    def __init__(self, path: Path, logger=None, keep_until_iteration: int | None = None,
+                 extra_columns: list[str] = ()):
         self.path = path
         self.logger = logger
+        columns = METRIC_COLUMNS + [c for c in extra_columns if c not in METRIC_COLUMNS]
         if keep_until_iteration is not None and path.exists():  # a resumed run: drop rows it will log again
             with open(path, newline="") as f:
                 kept = [row for row in csv.DictReader(f) if int(row["iteration"]) <= keep_until_iteration]
 
             def rewrite(f):
-                writer = csv.DictWriter(f, fieldnames=METRIC_COLUMNS, extrasaction="ignore")
+                writer = csv.DictWriter(f, fieldnames=columns, extrasaction="ignore")
                 writer.writeheader()
                 writer.writerows(kept)
 
             atomic_write(path, rewrite, mode="w")
         new = not path.exists()
         self._file = open(path, "a", newline="")
-        self._writer = csv.DictWriter(self._file, fieldnames=METRIC_COLUMNS, extrasaction="ignore")
+        self._writer = csv.DictWriter(self._file, fieldnames=columns, extrasaction="ignore")
         if new:
             self._writer.writeheader()
 

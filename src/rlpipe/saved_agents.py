@@ -51,6 +51,9 @@ def resolve(run: str | None, pretrained: str | None, checkpoint: str) -> tuple[P
         raise AgentLoadError(f"{run_dir} is not a run directory: it has no config.yaml")
     if checkpoint == "latest":
         latest = last_checkpoint(run_dir / "checkpoints")
+        if latest is None and (run_dir.parent / "checkpoints").is_dir() and (run_dir / "best_policy.pt").is_file():
+            raise AgentLoadError(f"{run_dir} is one member of a several-seed run, whose checkpoints hold all "
+                                 f"members ({run_dir.parent / 'checkpoints'}): use checkpoint=best")
         if latest is None:
             raise AgentLoadError(f"{run_dir} has no checkpoint yet (checkpoints/iter_*.pt)")
         return run_dir, latest
@@ -95,7 +98,7 @@ def load_agent(run: str | None = None, pretrained: str | None = None, checkpoint
         raise AgentLoadError(f"{path} holds an algo={state['algo']} agent for {state['env']}, but {config_dir} "
                              f"trains algo={cfg.algo.name} on {cfg.env.name}")
     env = make_env(cfg.env, train=True, seed=cfg.seed)
-    agent: Agent = get_method(cfg.algo.builder)(cfg.algo, env, total_updates=1)
+    agent: Agent = get_method(cfg.algo.builder)(cfg.algo, env, iterations=1)
     env.close()
     try:
         if "agent" in state:

@@ -2,7 +2,7 @@
 rejects unknown keys when composing, before anything runs; `config.py` then checks the ranges.
 
 Registered in Hydra's ConfigStore on `import rlpipe`; the YAML files name their schema first in
-their defaults list (`config_schema`, `algo/dqn_schema`, `algo/a2c_schema`, `env/env_schema`).
+their defaults list (`config_schema`, `algo/<name>_schema`, `env/env_schema`).
 """
 
 from __future__ import annotations
@@ -73,7 +73,6 @@ class AlgoConfig:
 
     name: str = MISSING
     builder: str = MISSING  # the module function that builds the Agent
-    updates_per_batch: int = 1
     gamma: float = 0.99
     lr_end_factor: float = 1.0
     max_grad_norm: float | None = None
@@ -83,6 +82,7 @@ class AlgoConfig:
 class DQNConfig(AlgoConfig):
     name: str = "dqn"
     builder: str = "rlpipe.algos.dqn.make_agent"
+    updates_per_batch: int = 1
     frames_per_batch: int = 4
     batch_size: int = 256
     buffer_size: int = 100_000
@@ -103,6 +103,7 @@ class ActorConfig:
     min_scale: float = 1e-4
     lr: float = 5e-5
     l2: float = 0.0
+    activation: str = "relu"  # relu | tanh (rlpipe/networks.py ACTIVATIONS)
 
 
 @dataclass
@@ -110,12 +111,14 @@ class CriticConfig:
     num_cells: list[int] = field(default_factory=lambda: [128, 64])
     lr: float = 1e-2
     l2: float = 0.0
+    activation: str = "relu"
 
 
 @dataclass
 class A2CConfig(AlgoConfig):
     name: str = "a2c"
     builder: str = "rlpipe.algos.a2c.make_agent"
+    updates_per_batch: int = 1
     num_steps: int = 32
     gae_lambda: float = 1.0
     bootstrap: str = "next_state"
@@ -124,6 +127,58 @@ class A2CConfig(AlgoConfig):
     loss_critic_type: str = "l2"
     actor: ActorConfig = field(default_factory=ActorConfig)
     critic: CriticConfig = field(default_factory=CriticConfig)
+
+
+@dataclass
+class PPOConfig(AlgoConfig):
+    name: str = "ppo"
+    builder: str = "rlpipe.algos.ppo.make_agent"
+    num_steps: int = 2048  # steps per env copy per batch (SB3's n_steps)
+    num_epochs: int = 10
+    batch_size: int = 64  # minibatch frames per member
+    gae_lambda: float = 0.95
+    clip_epsilon: float = 0.2
+    clip_end_factor: float = 1.0  # clip_epsilon anneals linearly to clip_epsilon * clip_end_factor
+    clip_value: float | None = None  # value clipping threshold; null: none (SB3's default)
+    normalize_advantage: bool = True
+    entropy_coef: float = 0.0
+    critic_coef: float = 0.5
+    loss_critic_type: str = "l2"
+    max_grad_norm: float | None = 0.5
+    actor: ActorConfig = field(default_factory=ActorConfig)
+    critic: CriticConfig = field(default_factory=CriticConfig)
+
+
+@dataclass
+class SACActorConfig:
+    num_cells: list[int] = field(default_factory=lambda: [256, 256])
+    lr: float = 3e-4
+    min_scale: float = 1e-4
+
+
+@dataclass
+class SACCriticConfig:
+    num_cells: list[int] = field(default_factory=lambda: [256, 256])
+    lr: float = 3e-4
+
+
+@dataclass
+class SACConfig(AlgoConfig):
+    name: str = "sac"
+    builder: str = "rlpipe.algos.sac.make_agent"
+    frames_per_batch: int = 1
+    updates_per_batch: int = 1
+    batch_size: int = 256
+    buffer_size: int = 1_000_000
+    init_random_frames: int = 100
+    tau: float = 0.005
+    loss_function: str = "l2"
+    learn_alpha: bool = True
+    alpha_init: float = 1.0
+    alpha_lr: float = 3e-4
+    target_entropy: Any = "auto"  # auto: -(action dims); or a number
+    actor: SACActorConfig = field(default_factory=SACActorConfig)
+    critic: SACCriticConfig = field(default_factory=SACCriticConfig)
 
 
 @dataclass
@@ -139,7 +194,7 @@ class Config:
     logger: Any = MISSING
 
 
-ALGO_SCHEMAS = {"dqn": DQNConfig, "a2c": A2CConfig}
+ALGO_SCHEMAS = {"dqn": DQNConfig, "a2c": A2CConfig, "ppo": PPOConfig, "sac": SACConfig}
 
 
 def unknown_key(node: dict, schema: type, prefix: str = "") -> str | None:

@@ -40,7 +40,6 @@ from rlpipe.members import (
     load_member_state_dict,
     member_loss,
     member_state_dict,
-    split_member_draw,
     workers_to_member_major,
 )
 from rlpipe.run_outputs import (
@@ -59,7 +58,8 @@ from rlpipe.video import record_episodes
 def make_update(agent: Agent, compile: bool):
     """One gradient step on a batch. Each member minimises the sum of the loss module's `loss*`
     terms, each reduced to that member's mean; the step returns the members' losses ([K])."""
-    params = list(agent.loss.parameters())
+    named = list(agent.loss.named_parameters())
+    params, dims = [p for _, p in named], [agent.member_dim(name) for name, _ in named]
     members = agent.members
 
     def member_losses(batch):
@@ -77,7 +77,7 @@ def make_update(agent: Agent, compile: bool):
         agent.optimizer.zero_grad(set_to_none=True)
         loss.sum().backward()  # members share no parameter: each gets exactly its own gradient
         if agent.max_grad_norm is not None:
-            clip_grad_norm_per_member(params, agent.max_grad_norm, members)
+            clip_grad_norm_per_member(params, agent.max_grad_norm, members, dims)
         agent.optimizer.step()
         return loss.detach()
 
@@ -228,7 +228,7 @@ class Run:
             return self.agent.policy
         if self._solo is None:
             env = make_env(self.cfg.env, train=True, seed=self.members[0].seed)
-            self._solo = get_method(self.cfg.algo.builder)(self.cfg.algo, env, total_updates=1,
+            self._solo = get_method(self.cfg.algo.builder)(self.cfg.algo, env, iterations=1,
                                                            device=self.cfg.get("device", "cpu")).policy
             env.close()
         self._solo.load_state_dict(member_state_dict(self.agent.policy, k))
@@ -278,7 +278,7 @@ def setup(cfg: DictConfig, run_dir: Path, resume: bool, member_seeds: list[int] 
     spec_env = make_env(cfg.env, train=True, seed=seeds[0])  # one member's env: what the networks are shaped by
     eval_env = make_env(cfg.env, train=False, seed=[s + 1 for s in seeds], num_envs=t.eval_episodes, device=device)
     make_agent = get_method(cfg.algo.builder)
-    agent: Agent = make_agent(cfg.algo, spec_env, total_updates=t.iterations * cfg.algo.updates_per_batch,
+    agent: Agent = make_agent(cfg.algo, spec_env, iterations=t.iterations,
                               seeds=seeds if several else None, device=device)
     spec_env.close()
     if resumed is not None:
@@ -312,7 +312,7 @@ def setup(cfg: DictConfig, run_dir: Path, resume: bool, member_seeds: list[int] 
     # Resumed: rows logged after the checkpoint are dropped, as those iterations run again.
     for m in members:
         m.logger = instantiate(cfg.logger.backend, log_dir=str(m.dir)) if cfg.logger.backend else None
-        m.metrics = MetricsLog(m.dir / "metrics.csv", m.logger,
+        m.metrics = MetricsLog(m.dir / "metrics.csv", m.logger, extra_columns=list(agent.metrics()),
                                keep_until_iteration=resumed["iteration"] if resumed is not None else None)
 
     if resumed is None:
@@ -373,17 +373,19 @@ def write_config(directory: Path, cfg: DictConfig) -> None:
 
 def log_row(run: Run, loss: torch.Tensor | None, evaluated: bool, wall_time: float,
             rate: float | None) -> dict[str, float]:
-    """One metrics row per member: its own loss, evaluation and frames, the shared schedule values
-    (returned, for the progress bar)."""
+    """One metrics row per member: its own loss, evaluation and frames, and the algorithm's values
+    (`Agent.metrics`: one for all members, or a list with each member's own). Returns the latter's
+    members' means, for the progress bar."""
     extra = run.agent.metrics()
     frames = run.frames // len(run.members)
     losses = [None] * len(run.members) if loss is None else loss.tolist()
     means, stds = (run.eval_mean.tolist(), run.eval_std.tolist()) if evaluated else ([None] * len(run.members),) * 2
-    for m, member_loss_value, mean, std in zip(run.members, losses, means, stds, strict=True):
+    for k, (m, member_loss_value, mean, std) in enumerate(zip(run.members, losses, means, stds, strict=True)):
+        own = {key: v[k] if isinstance(v, list) else v for key, v in extra.items()}
         m.metrics.log({"iteration": run.iteration, "frames": frames, "loss": member_loss_value,
                        "eval_return_mean": mean, "eval_return_std": std, "wall_time_s": wall_time,
-                       "iterations_per_s": rate, **extra})
-    return extra
+                       "iterations_per_s": rate, **own})
+    return {key: sum(v) / len(v) if isinstance(v, list) else v for key, v in extra.items()}
 
 
 def loop(run: Run) -> None:
@@ -403,13 +405,7 @@ def loop(run: Run) -> None:
             if run.frames <= run.warmup_frames:  # warm-up: the random policy fills the buffer
                 continue
             run.iteration += 1
-            # Off-policy: one replay draw holds every update's minibatch (the buffer does not change
-            # between them, and each draw costs ~0.15 ms of replay-buffer overhead); on-policy: the batch.
-            if agent.replay_buffer is None:
-                minibatches = [batch] * agent.updates_per_batch
-            else:
-                minibatches = split_member_draw(agent.replay_buffer.sample(), agent.members, agent.updates_per_batch)
-            for minibatch in minibatches:
+            for minibatch in agent.minibatches(batch):  # replay draws, the fresh batch, or PPO's epochs
                 loss = run.update(minibatch)
                 if not torch.isfinite(loss).all():  # stop before a poisoned step reaches a checkpoint
                     values = loss.item() if agent.members == 1 else loss.tolist()
@@ -461,8 +457,8 @@ def diverged(run: Run, what: str, k: int) -> None:
 
 
 def check_parameters(run: Run) -> None:
-    for name, p in run.agent.loss.named_parameters():  # every parameter is stacked [members, ...]
-        finite = torch.isfinite(p).reshape(run.agent.members, -1).all(1)
+    for name, p in run.agent.loss.named_parameters():  # every parameter is stacked by member
+        finite = torch.isfinite(p).movedim(run.agent.member_dim(name), 0).reshape(run.agent.members, -1).all(1)
         if not finite.all():
             diverged(run, f"non-finite values in {name}", (~finite).nonzero()[0].item())
 

@@ -1,1 +1,1 @@
-"""One module per algorithm; each exposes `make_agent(cfg, env, total_updates) -> Agent`."""
+"""One module per algorithm; each exposes `make_agent(cfg, env, iterations, seeds=None, device="cpu") -> Agent`."""

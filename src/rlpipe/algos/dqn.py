@@ -6,7 +6,6 @@ from __future__ import annotations
 import torch
 from omegaconf import DictConfig
 from tensordict.nn import TensorDictSequential
-from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 from torchrl.envs import EnvBase
 from torchrl.modules import EGreedyModule, QValueActor
 from torchrl.objectives import DQNLoss, HardUpdate, SoftUpdate, ValueEstimators
@@ -14,17 +13,15 @@ from torchrl.objectives import DQNLoss, HardUpdate, SoftUpdate, ValueEstimators
 from rlpipe.agent import Agent, ConfigError
 from rlpipe.envs import is_discrete, observation_size
 from rlpipe.exploration import LinearEGreedyModule
-from rlpipe.members import MemberSampler, build_members
+from rlpipe.members import build_members
 from rlpipe.networks import init_tf_agents_q_network, mlp
-
-# What a transition needs for the TD target; the Q-values the policy wrote are not stored.
-_STORED_KEYS = ["observation", "action", ("next", "observation"), ("next", "reward"),
-                ("next", "terminated"), ("next", "truncated"), ("next", "done")]
+from rlpipe.replay import store_transitions, transition_replay_buffer
 
 
-def make_agent(cfg: DictConfig, env: EnvBase, total_updates: int, seeds: list[int] | None = None,
+def make_agent(cfg: DictConfig, env: EnvBase, iterations: int, seeds: list[int] | None = None,
                device: str = "cpu") -> Agent:
-    """`seeds`: one per member (rlpipe/members.py); None: one agent from the global RNG. Networks
+    """`iterations`: the trainer's, each one batch and `updates_per_batch` gradient steps. `seeds`:
+    one per member (rlpipe/members.py); None: one agent from the global RNG. Networks
     are initialised on the CPU (the same weights on every device), then moved to `device` with the
     replay storage."""
     action_spec = env.full_action_spec_unbatched["action"]
@@ -69,27 +66,21 @@ def make_agent(cfg: DictConfig, env: EnvBase, total_updates: int, seeds: list[in
     optimizer = torch.optim.Adam(loss.parameters(), lr=cfg.lr, fused=True)  # one kernel: ~3x faster step here
     schedules = [exploration]
     if cfg.lr_end_factor != 1.0:  # linear decay of the learning rate over the run
-        schedules.append(torch.optim.lr_scheduler.LinearLR(optimizer, 1.0, cfg.lr_end_factor, total_updates))
+        schedules.append(torch.optim.lr_scheduler.LinearLR(optimizer, 1.0, cfg.lr_end_factor,
+                                                            iterations * cfg.updates_per_batch))
 
-    # One draw per iteration holds all of its updates' minibatches (the trainer chunks it). Several
-    # members share one buffer, each batch stored member-major: each writes and draws only its own.
-    draw_size = cfg.batch_size * cfg.updates_per_batch * members
-    replay_buffer = TensorDictReplayBuffer(
-        storage=LazyTensorStorage(cfg.buffer_size * members, device=device), batch_size=draw_size,
-        sampler=MemberSampler(members, capacity=cfg.buffer_size * members) if members > 1 else None)
+    replay_buffer = transition_replay_buffer(cfg.buffer_size, cfg.batch_size, cfg.updates_per_batch, members,
+                                             device)
 
     def metrics() -> dict[str, float]:
         # Probability that the collector acts uniformly at random (the schedule plus any floor).
         eps = float(exploration.eps)
         return {"epsilon": eps + (1.0 - eps) * floor}
 
-    def store(batch):  # what the buffer keeps, in collection order (member-major)
-        return batch.select(*_STORED_KEYS).reshape(-1)
-
     return Agent(
         policy=q_actor, collect_policy=collect_policy, loss=loss, optimizer=optimizer,
         frames_per_batch=cfg.frames_per_batch * members, updates_per_batch=cfg.updates_per_batch, members=members,
         replay_buffer=replay_buffer, init_random_frames=cfg.init_random_frames * members,
         target_updater=target_updater, schedules=schedules, max_grad_norm=cfg.max_grad_norm, metrics=metrics,
-        postproc=store,
+        postproc=store_transitions,
     )

@@ -1,0 +1,13 @@
+# Gymnasium LunarLander-v3, discrete (noop, left, main, right engine). No torch port: Box2D physics.
+defaults:
+  - env_schema
+  - _self_
+
+name: LunarLander-v3
+max_episode_steps: 1000
+num_envs: 4
+truncation_is_terminal: false
+normalize_observations: false
+reward_shaping: null
+plot_ylim: [-400, 320]
+success: 200             # evaluation success: an episode return of 200 or more (the "solved" level)

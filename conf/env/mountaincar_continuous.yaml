@@ -1,0 +1,14 @@
+# Gymnasium MountainCarContinuous-v0: force in [-1, 1], reward 100 at the flag minus 0.1 * force^2 per
+# step. Through Gymnasium (no torch port yet); exploration, not the physics, is the hard part.
+defaults:
+  - env_schema
+  - _self_
+
+name: MountainCarContinuous-v0
+max_episode_steps: 999
+num_envs: 4
+truncation_is_terminal: false
+normalize_observations: true  # observation bounds mapped onto [-1, 1], as for MountainCar-v0
+reward_shaping: null
+plot_ylim: [-60, 110]
+success: terminated      # evaluation success: the car reached the flag before the time limit

@@ -1,0 +1,20 @@
+# @package _global_
+# Applied to `algo=ppo env=lunarlander_continuous`: RL Zoo's PPO LunarLanderContinuous (hyperparams/
+# ppo.yml: 16 envs x 1024 steps, minibatch 64, 4 epochs, gamma 0.999, gae_lambda 0.98, entropy 0.01,
+# SB3's lr 3e-4), 1M frames.
+env:
+  num_envs: 16
+
+trainer:
+  iterations: 61        # 61 x 16 x 1024 = 999.4k frames per member
+  eval_every: 3
+  log_every: 1
+  checkpoint_every: 10
+
+algo:
+  num_steps: 1024
+  batch_size: 64
+  num_epochs: 4
+  gamma: 0.999
+  gae_lambda: 0.98
+  entropy_coef: 0.01

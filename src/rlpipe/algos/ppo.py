@@ -1,0 +1,79 @@
+"""PPO: the actor-critic networks A2C uses (rlpipe/policies.py), TorchRL's `ClipPPOLoss`, and
+advantages from TorchRL's `GAE`, computed once per fresh batch (as SB3 and CleanRL do). Each
+iteration trains `num_epochs` passes of shuffled minibatches over that batch. Configured by
+`conf/algo/ppo.yaml`; SB3's PPO defaults unless a tuned config says otherwise.
+"""
+
+from __future__ import annotations
+
+import torch
+from omegaconf import DictConfig
+from tensordict import TensorDictBase
+from torchrl.envs import EnvBase
+from torchrl.objectives import ClipPPOLoss
+from torchrl.objectives.value import GAE
+
+from rlpipe.agent import Agent, ConfigError
+from rlpipe.policies import RECURRENT, actor_critic
+from rlpipe.schedules import LinearAnneal
+
+
+def make_agent(cfg: DictConfig, env: EnvBase, iterations: int, seeds: list[int] | None = None,
+               device: str = "cpu") -> Agent:
+    """`iterations`: the trainer's, each one fresh batch of `num_steps` steps per env copy and
+    `num_epochs x (frames per member / batch_size)` gradient steps. `seeds`: one per member."""
+    members = 1 if seeds is None else len(seeds)
+    if cfg.actor.network in RECURRENT:
+        raise ConfigError(f"algo=ppo: algo.actor.network={cfg.actor.network} is not supported (shuffled "
+                          f"minibatches cut the sequences a recurrent actor needs); use algo.actor.network=mlp")
+    frames = cfg.num_steps * env.batch_size.numel()  # per member and batch
+    if frames % cfg.batch_size:
+        raise ConfigError(f"algo.batch_size={cfg.batch_size} must divide the frames each batch holds per member "
+                          f"(algo.num_steps x env.num_envs = {frames})")
+    steps_per_batch = cfg.num_epochs * (frames // cfg.batch_size)
+
+    actor, critic = actor_critic(cfg, env, seeds)
+    # Unreduced: the trainer takes each member's mean (rlpipe.members.member_loss). Advantages are
+    # normalised per member below, not by the loss: its normalisation would mix the members.
+    loss = ClipPPOLoss(actor, critic, clip_epsilon=cfg.clip_epsilon, entropy_coeff=cfg.entropy_coef,
+                       critic_coeff=cfg.critic_coef, loss_critic_type=cfg.loss_critic_type,
+                       clip_value=cfg.clip_value, normalize_advantage=False, reduction="none")
+    advantage = GAE(gamma=cfg.gamma, lmbda=cfg.gae_lambda, value_network=critic, average_gae=False)
+    loss.to(device)
+    groups = [{"params": list(actor.parameters()), "lr": cfg.actor.lr},
+              {"params": list(critic.parameters()), "lr": cfg.critic.lr}]
+    optimizer = torch.optim.Adam(groups, eps=1e-5, fused=True)  # eps: SB3's and CleanRL's PPO
+    total_steps = iterations * steps_per_batch
+    schedules = []
+    if cfg.lr_end_factor != 1.0:
+        schedules.append(torch.optim.lr_scheduler.LinearLR(optimizer, 1.0, cfg.lr_end_factor, total_steps))
+    if cfg.clip_end_factor != 1.0:
+        schedules.append(LinearAnneal(loss.clip_epsilon, cfg.clip_epsilon, cfg.clip_epsilon * cfg.clip_end_factor,
+                                      total_steps))
+
+    def minibatches(batch: TensorDictBase):
+        """`num_epochs` passes over the batch ([K * N copies, T], member-major), each a fresh
+        permutation of every member's own frames: minibatch j holds `batch_size` frames of each member."""
+        with torch.no_grad():
+            batch = advantage(batch)
+        flat = batch.reshape(-1)
+        per_member = flat.numel() // members
+        offsets = torch.arange(members, device=flat.device).unsqueeze(1) * per_member
+        for _ in range(cfg.num_epochs):
+            # TorchRL's SamplerWithoutReplacement draws one permutation over the whole storage; each
+            # member needs its own over its own frames, from the run's stream.
+            order = torch.rand(members, per_member, device=flat.device).argsort(1) + offsets
+            for chunk in order.split(cfg.batch_size, dim=1):
+                minibatch = flat[chunk.reshape(-1)]
+                if cfg.normalize_advantage:
+                    adv = minibatch["advantage"].reshape(members, -1)
+                    adv = (adv - adv.mean(1, keepdim=True)) / (adv.std(1, keepdim=True) + 1e-8)
+                    minibatch.set("advantage", adv.reshape(minibatch["advantage"].shape))
+                yield minibatch
+
+    return Agent(
+        policy=actor, collect_policy=actor, loss=loss, optimizer=optimizer,
+        frames_per_batch=frames * members, updates_per_batch=steps_per_batch, schedules=schedules,
+        members=members, max_grad_norm=cfg.max_grad_norm, minibatches=minibatches,
+        metrics=lambda: {"clip_epsilon": float(loss.clip_epsilon)} if cfg.clip_end_factor != 1.0 else {},
+    )

@@ -1,0 +1,118 @@
+"""SAC: a tanh-Normal actor, two Q-networks with soft-updated targets and a learned entropy
+temperature, trained by TorchRL's `SACLoss` over a FIFO replay buffer after a uniform random
+warm-up. Configured by `conf/algo/sac.yaml` (SB3's SAC defaults unless a tuned config says otherwise).
+"""
+
+from __future__ import annotations
+
+import torch
+from omegaconf import DictConfig
+from tensordict.nn import NormalParamExtractor, TensorDictModule, TensorDictSequential
+from torch import nn
+from torchrl.envs import EnvBase
+from torchrl.modules import ProbabilisticActor, TanhNormal
+from torchrl.objectives import SACLoss, SoftUpdate, ValueEstimators
+
+from rlpipe.agent import Agent, ConfigError
+from rlpipe.envs import is_discrete, observation_size
+from rlpipe.members import build_members
+from rlpipe.networks import mlp
+from rlpipe.replay import store_transitions, transition_replay_buffer
+
+
+class Concat(nn.Module):
+    """observation, action -> one Q-network input."""
+
+    def forward(self, observation: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
+        return torch.cat([observation, action], -1)
+
+
+class MemberSACLoss(SACLoss):
+    """`SACLoss` with one entropy temperature per member: `log_alpha` is [K, 1] and batches come as
+    [K, M]. TorchRL's temperature is one scalar; its two uses see log-probabilities shaped [K, M] (the
+    actor loss) and [K, M, 1] (the target), hence the temperature's shape per use."""
+
+    def __init__(self, *args, members: int, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.log_alpha = nn.Parameter(self.log_alpha.detach().expand(members, 1).clone())
+        self._in_target = False
+
+    @property
+    def _alpha(self):
+        with torch.no_grad():
+            alpha = self.log_alpha.exp()
+        return alpha.unsqueeze(-1) if self._in_target else alpha
+
+    def _compute_target_v2(self, tensordict):
+        self._in_target = True
+        try:
+            return super()._compute_target_v2(tensordict)
+        finally:
+            self._in_target = False
+
+
+def make_agent(cfg: DictConfig, env: EnvBase, iterations: int, seeds: list[int] | None = None,
+               device: str = "cpu") -> Agent:
+    """`iterations`: the trainer's, each `frames_per_batch` env steps and `updates_per_batch`
+    gradient steps. `seeds`: one per member (rlpipe/members.py); None: one agent from the global RNG."""
+    spec = env.full_action_spec_unbatched["action"]
+    if is_discrete(spec):
+        raise ConfigError("algo=sac needs a continuous action space; this env's actions are discrete "
+                          "(use algo=dqn or algo=ppo)")
+    members = 1 if seeds is None else len(seeds)
+    obs, act = observation_size(env), spec.shape[-1]
+
+    def networks():  # actor, then the two Q-networks: each member's from its own seed
+        q = [TensorDictSequential(TensorDictModule(Concat(), ["observation", "action"], ["observation_action"]),
+                                  TensorDictModule(mlp(obs + act, 1, list(cfg.critic.num_cells)),
+                                                   ["observation_action"], ["state_action_value"]))
+             for _ in range(2)]
+        return nn.ModuleDict({"actor": mlp(obs, 2 * act, list(cfg.actor.num_cells)), "q": nn.ModuleList(q)})
+
+    nets = build_members(networks, seeds)
+    # TorchRL's sota SAC: loc and a scale through softplus biased to 1 at 0, floored at scale_lb.
+    extractor = NormalParamExtractor(scale_mapping="biased_softplus_1.0", scale_lb=cfg.actor.min_scale)
+    actor = ProbabilisticActor(
+        TensorDictSequential(TensorDictModule(nets["actor"], ["observation"], ["params"]),
+                             TensorDictModule(extractor, ["params"], ["loc", "scale"])),
+        in_keys=["loc", "scale"], spec=spec, distribution_class=TanhNormal,
+        distribution_kwargs={"low": spec.space.low, "high": spec.space.high, "tanh_loc": False})
+
+    kwargs = dict(loss_function=cfg.loss_function, alpha_init=cfg.alpha_init, fixed_alpha=not cfg.learn_alpha,
+                  target_entropy=cfg.target_entropy, num_qvalue_nets=2, action_spec=spec, delay_qvalue=True,
+                  reduction="none", scalar_output_mode="exclude")
+    # Unreduced: the trainer takes each member's mean (rlpipe.members.member_loss).
+    loss = (SACLoss(actor, list(nets["q"]), **kwargs) if members == 1 else
+            MemberSACLoss(actor, list(nets["q"]), members=members, **kwargs))
+    loss.make_value_estimator(ValueEstimators.TD0, gamma=cfg.gamma)
+    target_updater = SoftUpdate(loss, tau=cfg.tau)
+    loss.to(device)
+    # One Adam, three parameter groups: Adam is per parameter, and each loss term's gradient reaches
+    # only its own networks (SACLoss detaches the Q-networks in the actor loss and the log-probs in
+    # the temperature's), so this is the recipe's three optimizers.
+    groups = [{"params": list(loss.actor_network_params.values(True, True)), "lr": cfg.actor.lr},
+              {"params": list(loss.qvalue_network_params.values(True, True)), "lr": cfg.critic.lr}]
+    if cfg.learn_alpha:
+        groups.append({"params": [loss.log_alpha], "lr": cfg.alpha_lr})
+    optimizer = torch.optim.Adam(groups, fused=True)
+    schedules = []
+    if cfg.lr_end_factor != 1.0:
+        schedules.append(torch.optim.lr_scheduler.LinearLR(optimizer, 1.0, cfg.lr_end_factor,
+                                                            iterations * cfg.updates_per_batch))
+    replay_buffer = transition_replay_buffer(cfg.buffer_size, cfg.batch_size, cfg.updates_per_batch, members,
+                                             device)
+    agent = Agent(
+        policy=actor, collect_policy=actor, loss=loss, optimizer=optimizer,
+        frames_per_batch=cfg.frames_per_batch * members, updates_per_batch=cfg.updates_per_batch, members=members,
+        replay_buffer=replay_buffer, init_random_frames=cfg.init_random_frames * members,
+        target_updater=target_updater, schedules=schedules, max_grad_norm=cfg.max_grad_norm,
+        postproc=store_transitions,
+        # The two Q-networks' parameters (and their targets') are stacked [2, K, ...] by SACLoss.
+        member_dim=lambda name: 1 if "qvalue_network_params" in name else 0,
+        metrics=lambda: {"alpha": loss.log_alpha.detach().exp().reshape(-1).tolist()},  # each member's
+    )
+    if members > 1:  # the members' temperatures broadcast over [K, M] batches (MemberSACLoss)
+        draws = agent.minibatches
+        agent.minibatches = lambda batch: [m.reshape(members, -1) for m in draws(batch)]
+    return agent
+

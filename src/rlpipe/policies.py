@@ -1,0 +1,108 @@
+"""Policy and value networks the actor-critic algorithms share (A2C, PPO): the report's Gaussian
+actor (tanh mean, softplus scale) or a categorical one, an MLP or recurrent body, an MLP critic,
+and Keras-style l2 on a first layer."""
+
+from __future__ import annotations
+
+import torch
+from omegaconf import DictConfig
+from tensordict.nn import TensorDictModule, TensorDictModuleBase, TensorDictSequential
+from torch import nn
+from torch.distributions import Categorical
+from torch.nn import functional as F
+from torchrl.envs import EnvBase, InitTracker
+from torchrl.modules import (
+    GRUModule,
+    IndependentNormal,
+    LSTMModule,
+    OneHotCategorical,
+    ProbabilisticActor,
+    ValueOperator,
+)
+
+from rlpipe.agent import ConfigError
+from rlpipe.envs import is_discrete, observation_size
+from rlpipe.members import StackedLinear, build_members
+from rlpipe.networks import ACTIVATIONS, mlp, trunk
+
+
+class GaussianHeads(nn.Module):
+    """The report's action heads: a tanh mean and a softplus scale, one Normal per action dimension.
+    `min_scale` keeps the density finite where softplus underflows."""
+
+    def __init__(self, in_features: int, action_dim: int, min_scale: float):
+        super().__init__()
+        self.loc = nn.Linear(in_features, action_dim)
+        self.scale = nn.Linear(in_features, action_dim)
+        self.min_scale = min_scale
+
+    def forward(self, features: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        return torch.tanh(self.loc(features)), F.softplus(self.scale(features)) + self.min_scale
+
+
+RECURRENT = {"lstm": LSTMModule, "gru": GRUModule}
+
+
+def make_body(cfg: DictConfig, obs: int) -> TensorDictModuleBase:
+    """observation -> features. `mlp`: layers of widths `num_cells` (`activation`: relu, the report's,
+    or tanh, SB3's default for PPO). `lstm`/`gru`: the first hidden layer becomes a recurrent cell of
+    that width (its state is carried by the env tensordict and reset at episode starts), followed by
+    the remaining layers."""
+    activation = ACTIVATIONS[cfg.get("activation", "relu")]
+    if cfg.network == "mlp":
+        return TensorDictModule(trunk(obs, list(cfg.num_cells), activation), ["observation"], ["features"])
+    cell = RECURRENT[cfg.network](input_size=obs, hidden_size=cfg.num_cells[0], in_key="observation",
+                                  out_key="recurrent_features")
+    rest = TensorDictModule(trunk(cfg.num_cells[0], list(cfg.num_cells[1:]), activation), ["recurrent_features"],
+                            ["features"])
+    return TensorDictSequential(cell, rest)
+
+
+def make_actor(cfg: DictConfig, env: EnvBase) -> ProbabilisticActor:
+    spec = env.full_action_spec_unbatched["action"]
+    fits = "categorical" if is_discrete(spec) else "normal"
+    if cfg.distribution not in ("auto", fits):
+        raise ConfigError(f"algo.actor.distribution={cfg.distribution} does not fit this env's "
+                          f"{'discrete' if fits == 'categorical' else 'continuous'} actions: use {fits} or auto")
+    if cfg.network not in ("mlp", *RECURRENT):
+        raise ConfigError(f"algo.actor.network={cfg.network!r} is not one of mlp, lstm, gru")
+    body = make_body(cfg, observation_size(env))
+    width = cfg.num_cells[-1]
+    if fits == "categorical":
+        head = TensorDictModule(nn.Linear(width, int(spec.n)), ["features"], ["logits"])
+        one_hot = spec.__class__.__name__.startswith("OneHot")
+        return ProbabilisticActor(TensorDictSequential(body, head), in_keys=["logits"], spec=spec, return_log_prob=True,
+                                  distribution_class=OneHotCategorical if one_hot else Categorical)
+    head = TensorDictModule(GaussianHeads(width, spec.shape[-1], cfg.min_scale), ["features"], ["loc", "scale"])
+    return ProbabilisticActor(TensorDictSequential(body, head), in_keys=["loc", "scale"], spec=spec,
+                              distribution_class=IndependentNormal, return_log_prob=True)
+
+
+def actor_critic(cfg: DictConfig, env: EnvBase, seeds: list[int] | None) -> tuple[ProbabilisticActor, ValueOperator]:
+    """`cfg.actor`'s policy and `cfg.critic`'s state-value network, one pair per member seed
+    (stacked, rlpipe/members.py). Actor first, then critic: the order one-seed runs draw them in."""
+
+    def networks():
+        activation = ACTIVATIONS[cfg.critic.get("activation", "relu")]
+        critic = mlp(observation_size(env), 1, list(cfg.critic.num_cells), activation)
+        return nn.ModuleDict({"actor": make_actor(cfg.actor, env), "critic": critic})
+
+    nets = build_members(networks, seeds)
+    return nets["actor"], ValueOperator(nets["critic"], in_keys=["observation"])
+
+
+def first_layer_l2(module: nn.Module, l2: float) -> list[dict]:
+    """Parameter groups giving Keras' `kernel_regularizer=l2(l2)` on the first Linear's weight:
+    Adam's (coupled) weight_decay adds wd * w to the gradient, the gradient of (wd / 2) * ||w||^2."""
+    params = [p for p in module.parameters() if p.requires_grad]
+    if l2 == 0:
+        return [{"params": params}]
+    first = next(m for m in module.modules() if isinstance(m, nn.Linear | StackedLinear | nn.LSTM | nn.GRU))
+    decayed = [first.weight] if isinstance(first, nn.Linear | StackedLinear) else [first.weight_ih_l0]
+    rest = [p for p in params if all(p is not d for d in decayed)]
+    return [{"params": decayed, "weight_decay": 2 * l2}, {"params": rest}]
+
+
+def recurrent_env_transforms(actor: ProbabilisticActor) -> list:
+    cell = next(m for m in actor.modules() if isinstance(m, tuple(RECURRENT.values())))
+    return [InitTracker(), cell.make_tensordict_primer()]

@@ -1,0 +1,26 @@
+"""Hyperparameters annealed over training (the learning rate goes through torch's `LinearLR`)."""
+
+from __future__ import annotations
+
+import torch
+
+from rlpipe.exploration import linear_schedule
+
+
+class LinearAnneal:
+    """Writes `linear_schedule(start, end, steps, t)` into `value` (a loss module's buffer, e.g.
+    `ClipPPOLoss.clip_epsilon`) after each `step()`; its step count is in the state dict."""
+
+    def __init__(self, value: torch.Tensor, start: float, end: float, steps: int):
+        self.value, self.start, self.end, self.steps, self.t = value, float(start), float(end), int(steps), 0
+
+    def step(self) -> None:
+        self.t += 1
+        self.value.fill_(linear_schedule(self.start, self.end, self.steps, self.t))
+
+    def state_dict(self) -> dict:
+        return {"t": self.t}
+
+    def load_state_dict(self, state: dict) -> None:
+        self.t = state["t"]
+        self.value.fill_(linear_schedule(self.start, self.end, self.steps, self.t))

@@ -1,0 +1,104 @@
+"""PPO and SAC in the generic trainer: PPO's epochs of member-own shuffled minibatches, SAC's losses
+and temperature, their one-line refusals, and whole runs (several seeds, evaluation, a video)."""
+
+from __future__ import annotations
+
+import json
+import sys
+
+import pytest
+import torch
+from hydra.utils import get_method
+
+from conftest import ROOT, SMALL, compose_config
+from rlpipe.agent import ConfigError
+from rlpipe.envs import make_env
+from rlpipe.schedules import LinearAnneal
+from rlpipe.trainer import train
+
+sys.path.insert(0, str(ROOT / "src"))
+from evaluate import evaluate  # noqa: E402
+from test_evaluate import eval_config  # noqa: E402
+
+RUN = [o for o in SMALL if not o.startswith("algo.")]
+PPO_SMALL = [*RUN, "algo=ppo", "env=cartpole", "trainer.iterations=12", "trainer.eval_every=4", "trainer.log_every=2",
+             "trainer.checkpoint_every=4", "env.num_envs=2", "algo.num_steps=16", "algo.batch_size=8",
+             "algo.num_epochs=2"]
+SAC_SMALL = [*RUN, "algo=sac", "env=pendulum", "trainer.iterations=60", "trainer.eval_every=20",
+             "trainer.log_every=10", "trainer.checkpoint_every=20", "algo.init_random_frames=40",
+             "algo.batch_size=16", "algo.buffer_size=1000", "algo.actor.num_cells=[16]", "algo.critic.num_cells=[16]"]
+
+
+def _agent(overrides, seeds=None):
+    cfg = compose_config(overrides)
+    env = make_env(cfg.env, train=True, seed=0)
+    return get_method(cfg.algo.builder)(cfg.algo, env, iterations=10, seeds=seeds), cfg
+
+
+def test_ppo_epochs_shuffle_each_members_own_frames_into_every_minibatch():
+    members, copies, steps = 2, 2, 8
+    agent, cfg = _agent(["algo=ppo", "env=cartpole", f"env.num_envs={copies}", f"algo.num_steps={steps}",
+                         "algo.batch_size=4", "algo.num_epochs=3"], seeds=[0, 1])
+    env = make_env(cfg.env, train=True, seed=[0, 1])
+    batch = env.rollout(steps, agent.collect_policy, break_when_any_done=False)  # [K * copies, T], member-major
+    batch["frame"] = torch.arange(batch.numel()).reshape(batch.shape)
+    per_member = copies * steps
+    minibatches = list(agent.minibatches(batch))
+    assert len(minibatches) == 3 * per_member // 4 == agent.updates_per_batch
+    epochs = [minibatches[i:i + 4] for i in range(0, 12, 4)]
+    for epoch in epochs:
+        for k in range(members):  # every frame of member k once per epoch, only in member k's rows
+            frames = torch.cat([mb["frame"][4 * k:4 * (k + 1)] for mb in epoch])
+            assert sorted(frames.tolist()) == list(range(k * per_member, (k + 1) * per_member))
+        for mb in epoch:  # advantages normalised per member within each minibatch
+            adv = mb["advantage"].reshape(members, -1)
+            torch.testing.assert_close(adv.mean(1), torch.zeros(members), atol=1e-5, rtol=0)
+            torch.testing.assert_close(adv.std(1), torch.ones(members), atol=1e-3, rtol=0)
+    assert [mb["frame"].tolist() for mb in epochs[0]] != [mb["frame"].tolist() for mb in epochs[1]]  # reshuffled
+
+
+def test_clip_range_anneals_linearly_and_resumes_where_it_was():
+    value = torch.tensor(0.2)
+    anneal = LinearAnneal(value, 0.2, 0.0, steps=4)
+    for _ in range(3):
+        anneal.step()
+    assert value.item() == pytest.approx(0.05)
+    fresh_value = torch.tensor(0.2)
+    fresh = LinearAnneal(fresh_value, 0.2, 0.0, steps=4)
+    fresh.load_state_dict(anneal.state_dict())
+    assert fresh_value.item() == pytest.approx(0.05)
+    fresh.step()
+    fresh.step()
+    assert fresh_value.item() == 0.0
+
+
+@pytest.mark.parametrize("overrides,message", [
+    (["algo=sac", "env=cartpole"], "algo=sac needs a continuous action space"),
+    (["algo=ppo", "env=cartpole", "algo.actor.network=lstm"], "algo=ppo: algo.actor.network=lstm is not supported"),
+    (["algo=ppo", "env=cartpole", "algo.num_steps=10", "algo.batch_size=64"], "algo.batch_size=64 must divide"),
+])
+def test_what_ppo_and_sac_cannot_do_is_one_line(overrides, message):
+    with pytest.raises(ConfigError, match=message):
+        _agent(overrides)
+
+
+@pytest.mark.parametrize("overrides", [PPO_SMALL, SAC_SMALL], ids=["ppo", "sac"])
+def test_a_several_seed_run_trains_evaluates_and_films_each_member(tmp_path, overrides):
+    summary = train(compose_config([*overrides, "num_seeds=2", "trainer.video_every=12"]), tmp_path / "run")
+    assert summary["seeds"] == [0, 1] and set(summary["members"]) == {"0", "1"}
+    for seed in (0, 1):
+        member = tmp_path / "run" / f"seed_{seed}"
+        assert json.loads((member / "summary.json").read_text())["seed"] == seed
+        report = evaluate(eval_config([f"run={member}", "checkpoint=best", "episodes=2"]))
+        assert len(report["returns"]) == 2
+    assert any((tmp_path / "run" / "seed_0" / "videos").iterdir())
+
+
+def test_sac_logs_its_temperature_and_learns_it(tmp_path):
+    train(compose_config(SAC_SMALL), tmp_path / "run")
+    header = (tmp_path / "run" / "metrics.csv").read_text().splitlines()[0].split(",")
+    assert "alpha" in header and "epsilon" not in header
+    rows = [dict(zip(header, line.split(","), strict=True)) for line in
+            (tmp_path / "run" / "metrics.csv").read_text().splitlines()[1:]]
+    alphas = [float(r["alpha"]) for r in rows if r["alpha"]]
+    assert alphas[0] != alphas[-1] and all(a > 0 for a in alphas)
