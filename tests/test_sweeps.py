@@ -1,4 +1,4 @@
-"""Sweeps: parallel local jobs (joblib), an Optuna search, and the multi-seed report."""
+"""Sweeps: parallel local jobs (joblib) and the multi-seed report (searches: test_search.py)."""
 
 from __future__ import annotations
 
@@ -23,18 +23,6 @@ def test_joblib_launcher_runs_two_jobs_in_parallel(tmp_path):
     assert "Joblib.Parallel(n_jobs=2" in result.stdout + result.stderr
     seeds = [json.loads((tmp_path / "sweep" / job / "summary.json").read_text())["seed"] for job in ("0", "1")]
     assert seeds == [0, 1]
-
-
-def test_optuna_search_of_two_trials_maximises_the_final_return(tmp_path):
-    result = run_train(["-m", "experiment=mountaincar_dqn_optuna", "hydra.sweeper.n_trials=2", *TINY,
-                        f"hydra.sweep.dir={tmp_path}/search"], cwd=tmp_path)
-    assert result.returncode == 0, result.stderr[-3000:]
-    best = OmegaConf.load(tmp_path / "search" / "optimization_results.yaml")
-    returns = [json.loads((tmp_path / "search" / job / "summary.json").read_text())["final_return_mean"]
-               for job in ("0", "1")]
-    assert best.best_value == max(returns)
-    assert set(best.best_params) == {"algo.lr", "algo.exploration.annealing_steps", "algo.target_update.period",
-                                     "env.reward_shaping.position_coef", "env.reward_shaping.velocity_coef"}
 
 
 def _fake_run(path, overrides, final_return, frames=1000, wall=60.0):

@@ -1,26 +1,34 @@
 # @package _global_
-# Optuna search over the MountainCar DQN recipe (the tutorial's "Next steps"): run with -m.
-#   python src/train.py -m experiment=mountaincar_dqn_optuna            # 20 trials, one at a time
-# The objective is the run's final eval return (src/train.py returns it); Optuna maximises it.
-# hydra-optuna-sweeper 1.3 pins optuna<3: in-memory studies only (a sqlite storage fails with
-# SQLAlchemy 2, shared/FACTS.md), so trials run sequentially in this process's sweep.
+# Optuna search over the MountainCar DQN recipe (the tutorial's "Next steps"), with src/search.py:
+#   python src/search.py experiment=mountaincar_dqn_optuna                 # 20 trials, 3 seeds each
+#   python src/search.py experiment=mountaincar_dqn_optuna search.n_jobs=2 # 2 trial processes at a time
+#   python src/search.py experiment=mountaincar_dqn_optuna search.resume=true   # after a crash
+# Each trial trains num_seeds members in one process; its objective is their IQM final return.
 defaults:
   - override /algo: dqn
   - override /env: mountaincar
-  - override /hydra/sweeper: optuna
 
-hydra:
-  sweeper:
-    sampler:
-      _target_: optuna.samplers.TPESampler
-      seed: 0
-    direction: maximize
-    study_name: mountaincar_dqn
-    n_trials: 20
-    n_jobs: 1
-    params:
-      algo.lr: tag(log, interval(1.0e-4, 2.0e-3))
-      algo.exploration.annealing_steps: int(interval(5000, 50000))
-      algo.target_update.period: choice(250, 500, 1000, 2000)
-      env.reward_shaping.position_coef: interval(0.0, 0.2)
-      env.reward_shaping.velocity_coef: interval(0.0, 0.2)
+num_seeds: 3
+
+search:
+  study_name: mountaincar_dqn
+  n_trials: 20
+  n_jobs: 1
+  objective: iqm          # of the members' final returns (mean | iqm)
+  direction: maximize
+  sampler_seed: 0         # TPE's
+  pruner:
+    type: median          # median | successive_halving | none
+    warmup_evaluations: 50  # DQN on MountainCar sits at -200 for its first 30-50k iterations
+    startup_trials: 3
+  space:                  # config keys, nested as in the config: {type: float|int, low, high, log} | {type: categorical, choices}
+    algo:
+      lr: {type: float, low: 1.0e-4, high: 2.0e-3, log: true}
+      exploration:
+        annealing_steps: {type: int, low: 5000, high: 50000}
+      target_update:
+        period: {type: categorical, choices: [250, 500, 1000, 2000]}
+    env:
+      reward_shaping:
+        position_coef: {type: float, low: 0.0, high: 0.2}
+        velocity_coef: {type: float, low: 0.0, high: 0.2}

@@ -35,6 +35,11 @@ class CollectorFailed(RuntimeError):
     """The collector stopped with an error (e.g. a worker died); the message names the last checkpoint."""
 
 
+class TrainingStopped(RuntimeError):
+    """The run's `on_evaluate` callback asked it to stop (e.g. a search pruned the trial): it stopped
+    at that evaluation, after a checkpoint, without the final evaluation."""
+
+
 class TrainingInterrupted(RuntimeError):
     """SIGINT or SIGTERM: a checkpoint was saved; the message says how to resume. The process exits
     with 128 + the signal's number (130, 143), as a shell reports a process the signal stopped."""

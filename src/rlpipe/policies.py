@@ -28,16 +28,24 @@ from rlpipe.networks import ACTIVATIONS, mlp, trunk
 
 class GaussianHeads(nn.Module):
     """The report's action heads: a tanh mean and a softplus scale, one Normal per action dimension.
+    The tanh is mapped onto the action bounds (the report's LunarLander has [-1, 1], where this is
+    the identity; Pendulum's torque is [-2, 2], which a bare tanh mean could only half reach).
     `min_scale` keeps the density finite where softplus underflows."""
 
-    def __init__(self, in_features: int, action_dim: int, min_scale: float):
+    def __init__(self, in_features: int, action_dim: int, min_scale: float, low=None, high=None):
         super().__init__()
         self.loc = nn.Linear(in_features, action_dim)
         self.scale = nn.Linear(in_features, action_dim)
         self.min_scale = min_scale
+        low = -torch.ones(action_dim) if low is None else torch.as_tensor(low, dtype=torch.float32)
+        high = torch.ones(action_dim) if high is None else torch.as_tensor(high, dtype=torch.float32)
+        # Not persistent: agents saved before the mapping existed (all with [-1, 1] bounds) still load.
+        self.register_buffer("loc_half_range", (high - low) / 2, persistent=False)
+        self.register_buffer("loc_middle", (high + low) / 2, persistent=False)
 
     def forward(self, features: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        return torch.tanh(self.loc(features)), F.softplus(self.scale(features)) + self.min_scale
+        loc = self.loc_middle + self.loc_half_range * torch.tanh(self.loc(features))
+        return loc, F.softplus(self.scale(features)) + self.min_scale
 
 
 RECURRENT = {"lstm": LSTMModule, "gru": GRUModule}
@@ -73,7 +81,8 @@ def make_actor(cfg: DictConfig, env: EnvBase) -> ProbabilisticActor:
         one_hot = spec.__class__.__name__.startswith("OneHot")
         return ProbabilisticActor(TensorDictSequential(body, head), in_keys=["logits"], spec=spec, return_log_prob=True,
                                   distribution_class=OneHotCategorical if one_hot else Categorical)
-    head = TensorDictModule(GaussianHeads(width, spec.shape[-1], cfg.min_scale), ["features"], ["loc", "scale"])
+    heads = GaussianHeads(width, spec.shape[-1], cfg.min_scale, spec.space.low, spec.space.high)
+    head = TensorDictModule(heads, ["features"], ["loc", "scale"])
     return ProbabilisticActor(TensorDictSequential(body, head), in_keys=["loc", "scale"], spec=spec,
                               distribution_class=IndependentNormal, return_log_prob=True)
 

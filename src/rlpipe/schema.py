@@ -182,6 +182,31 @@ class SACConfig(AlgoConfig):
 
 
 @dataclass
+class PrunerConfig:
+    type: str = "median"  # median | successive_halving | none
+    warmup_evaluations: int = 5  # periodic evaluations before any trial is pruned
+    startup_trials: int = 3  # trials that run to the end before the median pruner prunes
+
+
+@dataclass
+class SearchConfig:
+    """src/search.py's settings (rlpipe/search.py)."""
+
+    study_name: str = "search"
+    dir: str | None = None  # default: outputs/searches/<study_name>
+    n_trials: int = 20  # finished trials (complete or pruned) the search ends with
+    n_jobs: int = 1  # trial processes at a time, sharing the study's journal
+    objective: str = "mean"  # of the members' final returns: mean | iqm
+    direction: str = "maximize"
+    sampler_seed: int = 0
+    resume: bool = False
+    backend: str = "optuna"  # optuna | ray
+    ray_address: str | None = None
+    pruner: PrunerConfig = field(default_factory=PrunerConfig)
+    space: dict[str, Any] = field(default_factory=dict)  # config key -> {type, low, high, log} | {type, choices}
+
+
+@dataclass
 class Config:
     seed: int = 0
     num_seeds: int = 1  # members trained in one process, seeds seed .. seed + num_seeds - 1
@@ -192,6 +217,7 @@ class Config:
     env: Any = MISSING
     collector: Any = MISSING  # TorchRL collector arguments: passed through to it as they are
     logger: Any = MISSING
+    search: SearchConfig | None = None  # src/search.py's (an experiment's search: block); training ignores it
 
 
 ALGO_SCHEMAS = {"dqn": DQNConfig, "a2c": A2CConfig, "ppo": PPOConfig, "sac": SACConfig}

@@ -17,7 +17,9 @@ import os
 import random
 import signal
 import sys
+import threading
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import partial
 from pathlib import Path
@@ -31,7 +33,14 @@ from omegaconf import DictConfig, OmegaConf
 from tqdm import tqdm
 
 from rlpipe import env_state
-from rlpipe.agent import Agent, CollectorFailed, ConfigError, TrainingDiverged, TrainingInterrupted
+from rlpipe.agent import (
+    Agent,
+    CollectorFailed,
+    ConfigError,
+    TrainingDiverged,
+    TrainingInterrupted,
+    TrainingStopped,
+)
 from rlpipe.config import check_config
 from rlpipe.envs import make_env
 from rlpipe.evaluation import episode_returns, random_policy
@@ -113,7 +122,10 @@ class StopRequest:
         self.signal: str | None = None
 
     def __enter__(self):
-        self._previous = {s: signal.signal(s, self._handle) for s in (signal.SIGINT, signal.SIGTERM)}
+        # Only the main thread may set handlers; a run in another thread (a Ray Tune trial) leaves
+        # signals to its host.
+        main = threading.current_thread() is threading.main_thread()
+        self._previous = {s: signal.signal(s, self._handle) for s in (signal.SIGINT, signal.SIGTERM)} if main else {}
         return self
 
     def _handle(self, signum, frame):
@@ -175,7 +187,10 @@ class Run:
     eval_std: torch.Tensor | None = None
     random_return: list[float] | None = None
     start: float = 0.0
-    stopped_by: str | None = None
+    stopped_by: str | None = None  # a signal's name, or "on_evaluate"
+    # Called after every periodic evaluation with (iteration, each member's mean return); a true
+    # result stops the run there (a search's pruner, rlpipe/search.py).
+    on_evaluate: Callable[[int, list[float]], bool] | None = None
     _solo: Any = None
 
     @property
@@ -197,6 +212,8 @@ class Run:
             if self.eval_mean[k] > member.best["eval_return_mean"]:  # a state dict copy: small
                 member.best.update(eval_return_mean=self.eval_mean[k].item(), iteration=self.iteration,
                                    policy=member_state_dict(self.agent.policy, k))
+        if self.on_evaluate is not None and self.on_evaluate(self.iteration, self.eval_mean.tolist()):
+            self.stopped_by = "on_evaluate"
 
     def checkpoint(self) -> None:
         """Everything a resumed run needs; written atomically, the oldest beyond keep_checkpoints removed."""
@@ -235,20 +252,25 @@ class Run:
         return self._solo
 
 
-def train(cfg: DictConfig, run_dir: Path, resume: bool = False, member_seeds: list[int] | None = None) -> dict:
+def train(cfg: DictConfig, run_dir: Path, resume: bool = False, member_seeds: list[int] | None = None,
+          on_evaluate: Callable[[int, list[float]], bool] | None = None) -> dict:
     """Trains `cfg` in `run_dir`; `resume=True` continues the run there from its latest checkpoint.
     The members' seeds are `cfg.seed .. cfg.seed + cfg.num_seeds - 1` unless `member_seeds` lists
     them; the run's own random stream (exploration, replay draws, sampled actions) is seeded by
-    `cfg.seed`, and member k takes its own part of every draw."""
-    run = setup(cfg, run_dir, resume, member_seeds)
-    loop(run)
+    `cfg.seed`, and member k takes its own part of every draw. `on_evaluate(iteration, members'
+    mean returns)` follows every periodic evaluation; returning true stops the run (`TrainingStopped`)."""
+    run = setup(cfg, run_dir, resume, member_seeds, on_evaluate)
+    loop(run)  # stopped at the first evaluation already: one iteration, and the loop's clean exit
+    if run.stopped_by == "on_evaluate":
+        raise TrainingStopped(f"stopped by on_evaluate at iteration {run.iteration} ({run.frames} frames)")
     if run.stopped_by is not None and run.iteration < run.t.iterations:
         raise TrainingInterrupted(f"{run.stopped_by} at iteration {run.iteration}: checkpoint saved; resume with\n"
                                   f"  python src/train.py resume={run_dir}", int(signal.Signals[run.stopped_by]))
     return finish(run)
 
 
-def setup(cfg: DictConfig, run_dir: Path, resume: bool, member_seeds: list[int] | None) -> Run:
+def setup(cfg: DictConfig, run_dir: Path, resume: bool, member_seeds: list[int] | None,
+          on_evaluate: Callable[[int, list[float]], bool] | None = None) -> Run:
     check_config(cfg)
     ckpt_dir = run_dir / "checkpoints"
     resumed = None
@@ -305,7 +327,7 @@ def setup(cfg: DictConfig, run_dir: Path, resume: bool, member_seeds: list[int] 
         init_random_frames=max(0, warmup_frames - done_frames), postproc=postproc,
     )
     run = Run(cfg, t, run_dir, agent, collector, eval_env, members, make_update(agent, t.compile and agent.compilable),
-              warmup_frames)
+              warmup_frames, on_evaluate=on_evaluate)
     RUN_LOG.info(f"{'resuming' if resume else 'training'} algo={cfg.algo.name} on {cfg.env.name} "
                  f"({cfg.env.get('backend', 'gymnasium')} backend), seeds {seeds}, {t.iterations} iterations of "
                  f"{frames_per_batch // len(seeds)} frames per member, device {device}, in {run_dir}")
@@ -434,6 +456,7 @@ def loop(run: Run) -> None:
                 run.checkpoint()
             if stop.signal is not None:
                 run.stopped_by = stop.signal
+            if run.stopped_by is not None:
                 break
     bar.close()
     run.collector.shutdown()

@@ -1,0 +1,66 @@
+"""Stable-Baselines3 on the same frames, one seed, for the PPO/SAC wall-time comparison (README
+"Learning: PPO and SAC"): RL Zoo's hyperparameters (hyperparams/ppo.yml, sac.yml) as the tuned
+configs here use them (no gSDE), one torch thread, then 100 deterministic episodes.
+
+    pip install -e ".[bench]"
+    python benchmarks/sb3_reference.py ppo_cartpole ppo_pendulum sac_pendulum [--seed 0]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import gymnasium as gym
+import numpy as np
+import torch
+
+PAIRS = {  # name: (algo, env id, n_envs, frames, kwargs)
+    "ppo_cartpole": ("ppo", "CartPole-v1", 8, 100_000,
+                     dict(n_steps=32, batch_size=256, gae_lambda=0.8, gamma=0.98, n_epochs=20, ent_coef=0.0,
+                          learning_rate=lambda p: 1e-3 * p, clip_range=lambda p: 0.2 * p)),
+    "ppo_pendulum": ("ppo", "Pendulum-v1", 4, 200_704,
+                     dict(n_steps=1024, gae_lambda=0.95, gamma=0.9, n_epochs=10, ent_coef=0.0, learning_rate=1e-3,
+                          clip_range=0.2)),
+    "sac_pendulum": ("sac", "Pendulum-v1", 1, 20_000, dict(learning_rate=1e-3)),
+    "ppo_lunarlander_continuous": ("ppo", "LunarLanderContinuous-v3", 16, 999_424,
+                                   dict(n_steps=1024, batch_size=64, gae_lambda=0.98, gamma=0.999, n_epochs=4,
+                                        ent_coef=0.01)),
+}
+
+
+def run(name: str, seed: int) -> None:
+    from stable_baselines3 import PPO, SAC
+    from stable_baselines3.common.env_util import make_vec_env
+
+    algo, env_id, n_envs, frames, kwargs = PAIRS[name]
+    env_kwargs = {"continuous": True} if env_id.startswith("LunarLanderContinuous") else None
+    env_id = "LunarLander-v3" if env_kwargs else env_id
+    env = make_vec_env(env_id, n_envs=n_envs, seed=seed, env_kwargs=env_kwargs)
+    model = (PPO if algo == "ppo" else SAC)("MlpPolicy", env, seed=seed, device="cpu", verbose=0, **kwargs)
+    start = time.perf_counter()
+    model.learn(frames)
+    wall = time.perf_counter() - start
+    returns = []
+    for episode in range(100):
+        eval_env = gym.make(env_id, **(env_kwargs or {}))
+        obs, _ = eval_env.reset(seed=seed + 2 + episode)
+        done, total = False, 0.0
+        while not done:
+            action, _ = model.predict(obs, deterministic=True)
+            obs, reward, terminated, truncated, _ = eval_env.step(action)
+            total, done = total + float(reward), terminated or truncated
+        returns.append(total)
+    print(f"| SB3 {algo.upper()} {env_id} | {seed} | {np.mean(returns):.1f} +- {np.std(returns):.1f} | {frames:,} | "
+          f"{wall / 60:.1f} |", flush=True)
+
+
+if __name__ == "__main__":
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("pairs", nargs="+", choices=sorted(PAIRS))
+    parser.add_argument("--seed", type=int, default=0)
+    args = parser.parse_args()
+    torch.set_num_threads(1)
+    print("| SB3 2.9.2 | seed | return, 100 deterministic episodes | frames | wall time (min) |\n|---|---|---|---|---|")
+    for pair in args.pairs:
+        run(pair, args.seed)
