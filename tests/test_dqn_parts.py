@@ -117,3 +117,22 @@ def test_soft_target_update_moves_by_tau():
     before = target.clone()
     agent.target_updater.step()
     torch.testing.assert_close(target, before + 0.25 * (online - before))
+
+
+@pytest.mark.parametrize("seeds", [None, [0, 1]])
+def test_dueling_heads_give_q_as_value_plus_centred_advantage(seeds):
+    from hydra.utils import get_method
+
+    from rlpipe.networks import DuelingQNetwork
+
+    cfg = compose_config(["algo=dqn", "env=cartpole", "algo.q_network.dueling=true"])
+    env = make_env(cfg.env, train=True, seed=0)
+    agent = get_method(cfg.algo.builder)(cfg.algo, env, iterations=10, seeds=seeds)
+    net = next(m for m in agent.policy.modules() if isinstance(m, DuelingQNetwork))
+    obs = torch.randn(2 * 5, 4)  # member-major when stacked
+    q = net(obs)
+    value = net.value(net.trunk(obs))
+    assert q.shape == (10, 2)
+    torch.testing.assert_close(q.mean(-1, keepdim=True), value)  # the advantages average to zero
+    plain = get_method(cfg.algo.builder)(compose_config(["algo=dqn", "env=cartpole"]).algo, env, iterations=10)
+    assert not any(isinstance(m, DuelingQNetwork) for m in plain.policy.modules())  # off by default

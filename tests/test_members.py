@@ -111,6 +111,7 @@ def fixed_noise(monkeypatch):
 @pytest.mark.parametrize("overrides,make_batch", [
     (["algo=dqn", "env=mountaincar"], _dqn_rows),
     (["algo=dqn", "env=cartpole", "algo.max_grad_norm=0.01"], _dqn_rows),  # clipping binds: per member
+    (["algo=dqn", "env=cartpole", "algo.q_network.dueling=true"], _dqn_rows),
     (["algo=a2c", "env=cartpole", "algo.max_grad_norm=0.05", "env.num_envs=2"], _a2c_segments),
     (["algo=ppo", "env=cartpole", "algo.max_grad_norm=0.05", "algo.clip_value=0.2"], _ppo_rows),
     (["algo=sac", "env=pendulum", "algo.max_grad_norm=0.5", "algo.actor.num_cells=[16]",
@@ -146,7 +147,10 @@ def test_a_members_update_equals_the_one_network_update_on_its_rows(overrides, m
         for key, value in solo.loss.state_dict().items():
             member = after[key].movedim(stacked.member_dim(key), 0) if after[key].dim() else after[key]
             if member.shape[:1] == (members,) and member.shape[1:] in (value.shape, (1, *value.shape)):
-                torch.testing.assert_close(member[k].reshape(value.shape), value, rtol=1e-5, atol=1e-6, msg=key)
+                # atol 5e-6: Adam's first step, lr * g / (|g| + eps), turns float rounding in a gradient
+                # near eps into up to ~1e-6 here (2 of 65,536 weights at CartPole's tuned lr 2.3e-3).
+                torch.testing.assert_close(member[k].reshape(value.shape), value, rtol=1e-5, atol=5e-6,
+                                           msg=lambda m, key=key: f"{key}: {m}")
             else:  # shared by all members (gamma, clip_epsilon, ...): as the one-seed agent's
                 torch.testing.assert_close(after[key], value, msg=key)
 

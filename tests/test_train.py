@@ -61,8 +61,15 @@ def test_end_to_end_run_leaves_every_output(tmp_path):
     assert not list(run.rglob("*.tmp"))
 
 
+# DQN on CartPole with the generic layout (4 frames, 1 update per iteration), not its tuned config's
+# 256-frame, 128-update iterations: small and quick.
+GENERIC_DQN = ["algo.frames_per_batch=4", "algo.updates_per_batch=1", "algo.q_network.num_cells=[64,64]",
+               "algo.lr_end_factor=0.1", "algo.loss_function=l2", "algo.double_dqn=true", "algo.max_grad_norm=null"]
+
+
 def _small_cfg(extra=()):
-    return compose_config([*SMALL, "env=cartpole", "trainer.iterations=120", "trainer.eval_every=60", *extra])
+    return compose_config([*SMALL, "env=cartpole", *GENERIC_DQN, "trainer.iterations=120", "trainer.eval_every=60",
+                           *extra])
 
 
 def test_same_seed_same_numbers(tmp_path):
@@ -104,7 +111,7 @@ def test_dqn_learns_cartpole(tmp_path):
         "trainer.compile=false", "trainer.progress_bar=false", "trainer.checkpoint_every=100000",
         "algo.init_random_frames=1000", "algo.batch_size=64", "algo.lr=1e-3", "algo.target_update.period=250",
         "algo.exploration.annealing_steps=2000", "algo.exploration.eps_end=0.05", "algo.q_network.num_cells=[64,64]",
-        "algo.q_network.init=torch_default",
+        "algo.q_network.init=torch_default", *GENERIC_DQN[:2], *GENERIC_DQN[3:], "trainer.log_every=200",
     ])
     summary = train(cfg, tmp_path / "run")
     assert summary["random_policy_return"] < 40

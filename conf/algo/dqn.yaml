@@ -30,3 +30,4 @@ q_network:
   init: tf_agents         # VarianceScaling(2.0) hidden, U(-0.03, 0.03) output, bias -0.2; or torch_default
   output_weight_range: 0.03
   output_bias: -0.2
+  dueling: false          # value + advantage heads on the shared hidden layers: Q = V + A - mean(A)

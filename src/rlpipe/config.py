@@ -136,6 +136,11 @@ def check_config(cfg: DictConfig) -> None:
         _need(1 <= algo.batch_size <= algo.buffer_size, "algo.batch_size", algo.batch_size,
               f"between 1 and algo.buffer_size={algo.buffer_size}")
         _need(algo.init_random_frames >= 0, "algo.init_random_frames", algo.init_random_frames, ">= 0")
+    if "buffer_size" in algo and "frames_per_batch" in algo and int(cfg.get("num_seeds", 1)) > 1:
+        per_member = int(algo.frames_per_batch) * int(cfg.collector.get("num_workers", 1))
+        _need(algo.buffer_size % per_member == 0, "algo.buffer_size", algo.buffer_size,
+              f"a multiple of each member's frames per batch ({per_member}) with num_seeds > 1 "
+              f"(rlpipe.members.MemberSampler)")
     if "exploration" in algo:
         x = algo.exploration
         for key in ("eps_init", "eps_end", "base_epsilon"):

@@ -37,11 +37,35 @@ def mlp(in_features: int, out_features: int, num_cells: list[int], activation=nn
     return nn.Sequential(*body, nn.Linear(num_cells[-1] if num_cells else in_features, out_features))
 
 
-def init_tf_agents_q_network(net: nn.Sequential, output_weight_range: float = 0.03, output_bias: float = -0.2) -> None:
+class DuelingQNetwork(nn.Module):
+    """Dueling heads (Wang et al. 2016) on an MLP trunk: Q(s, a) = V(s) + A(s, a) - mean_a A(s, a).
+    TorchRL's `DuelingMlpDQNet` builds the same from its own MLP blocks; this one keeps the trunk an
+    `nn.Sequential` of `nn.Linear`s, which the tutorial's initialiser and the seed dimension
+    (rlpipe/members.py) handle as they handle `mlp`."""
+
+    def __init__(self, in_features: int, actions: int, num_cells: list[int], activation=nn.ReLU):
+        super().__init__()
+        self.trunk = trunk(in_features, num_cells, activation)
+        width = num_cells[-1] if num_cells else in_features
+        self.value = nn.Linear(width, 1)
+        self.advantage = nn.Linear(width, actions)
+
+    def forward(self, observation):
+        features = self.trunk(observation)
+        advantage = self.advantage(features)
+        return self.value(features) + advantage - advantage.mean(-1, keepdim=True)
+
+
+def init_tf_agents_q_network(net: nn.Module, output_weight_range: float = 0.03, output_bias: float = -0.2) -> None:
     """The tutorial's Q-network init: VarianceScaling(2.0) hidden layers, U(-r, r) output weights,
-    constant output bias."""
-    linears = [m for m in net if isinstance(m, nn.Linear)]
-    for hidden in linears[:-1]:
-        keras_variance_scaling_(hidden, scale=2.0)
-    nn.init.uniform_(linears[-1].weight, -output_weight_range, output_weight_range)
-    nn.init.constant_(linears[-1].bias, output_bias)
+    constant output bias (for dueling heads: the advantage head; the value head is an output too)."""
+    if isinstance(net, DuelingQNetwork):
+        hidden, outputs = [m for m in net.trunk if isinstance(m, nn.Linear)], [net.value, net.advantage]
+    else:
+        linears = [m for m in net if isinstance(m, nn.Linear)]
+        hidden, outputs = linears[:-1], linears[-1:]
+    for layer in hidden:
+        keras_variance_scaling_(layer, scale=2.0)
+    for layer in outputs:
+        nn.init.uniform_(layer.weight, -output_weight_range, output_weight_range)
+        nn.init.constant_(layer.bias, output_bias)

@@ -65,6 +65,7 @@ class QNetworkConfig:
     init: str = "tf_agents"
     output_weight_range: float = 0.03
     output_bias: float = -0.2
+    dueling: bool = False  # value and advantage heads (rlpipe/networks.py DuelingQNetwork)
 
 
 @dataclass

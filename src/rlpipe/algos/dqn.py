@@ -14,7 +14,7 @@ from rlpipe.agent import Agent, ConfigError
 from rlpipe.envs import is_discrete, observation_size
 from rlpipe.exploration import LinearEGreedyModule
 from rlpipe.members import build_members
-from rlpipe.networks import init_tf_agents_q_network, mlp
+from rlpipe.networks import DuelingQNetwork, init_tf_agents_q_network, mlp
 from rlpipe.replay import store_transitions, transition_replay_buffer
 
 
@@ -31,7 +31,8 @@ def make_agent(cfg: DictConfig, env: EnvBase, iterations: int, seeds: list[int] 
     members = 1 if seeds is None else len(seeds)
 
     def q_network():
-        net = mlp(observation_size(env), int(action_spec.n), list(cfg.q_network.num_cells))
+        build = DuelingQNetwork if cfg.q_network.get("dueling", False) else mlp
+        net = build(observation_size(env), int(action_spec.n), list(cfg.q_network.num_cells))
         if cfg.q_network.init == "tf_agents":
             init_tf_agents_q_network(net, cfg.q_network.output_weight_range, cfg.q_network.output_bias)
         return net
