@@ -92,6 +92,12 @@ def _ppo_rows(members, per_member, obs, actions):
     return data
 
 
+def _ppo_continuous_rows(members, per_member, obs, actions):
+    data = _ppo_rows(members, per_member, obs, 2)
+    data["action"] = torch.rand(data.shape[0], 1, generator=torch.Generator().manual_seed(4)) * 4 - 2
+    return data
+
+
 def _sac_rows(members, per_member, obs, actions):
     data = _transitions(members * per_member, obs, 2, seed=8)
     data["action"] = torch.rand(data.shape[0], 1, generator=torch.Generator().manual_seed(9)) * 4 - 2
@@ -114,6 +120,7 @@ def fixed_noise(monkeypatch):
     (["algo=dqn", "env=cartpole", "algo.q_network.dueling=true"], _dqn_rows),
     (["algo=a2c", "env=cartpole", "algo.max_grad_norm=0.05", "env.num_envs=2"], _a2c_segments),
     (["algo=ppo", "env=cartpole", "algo.max_grad_norm=0.05", "algo.clip_value=0.2"], _ppo_rows),
+    (["algo=ppo", "env=pendulum", "algo.actor.scale=parameter"], _ppo_continuous_rows),
     (["algo=sac", "env=pendulum", "algo.max_grad_norm=0.5", "algo.actor.num_cells=[16]",
       "algo.critic.num_cells=[16]"], _sac_rows),
 ])

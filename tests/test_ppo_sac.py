@@ -102,3 +102,18 @@ def test_sac_logs_its_temperature_and_learns_it(tmp_path):
             (tmp_path / "run" / "metrics.csv").read_text().splitlines()[1:]]
     alphas = [float(r["alpha"]) for r in rows if r["alpha"]]
     assert alphas[0] != alphas[-1] and all(a > 0 for a in alphas)
+
+
+def test_orthogonal_init_and_a_state_independent_scale():
+    agent, cfg = _agent(["algo=ppo", "env=pendulum", "algo.init=orthogonal", "algo.actor.scale=parameter"],
+                        seeds=[0, 1])
+    from rlpipe.policies import GaussianHeads
+
+    heads = next(m for m in agent.policy.modules() if isinstance(m, GaussianHeads))
+    assert heads.log_scale.shape == (2, 1) and torch.equal(heads.log_scale, torch.zeros(2, 1))  # scale 1
+    w = heads.loc.weight[0]  # member 0's policy head: orthogonal rows of norm 0.01
+    torch.testing.assert_close(w @ w.T, torch.eye(1) * 1e-4)
+    with torch.no_grad():
+        heads.log_scale.copy_(torch.tensor([[0.0], [1.0]]))  # members apart: member k's rows take its own
+    _, scale = heads(torch.randn(2 * 3, heads.loc.weight.shape[-1]))
+    torch.testing.assert_close(scale, torch.tensor([[1.0]] * 3 + [[torch.e]] * 3))

@@ -20,6 +20,7 @@ actor:
   num_cells: [128, 64, 32]
   distribution: auto    # normal (tanh mean, softplus scale) for continuous actions, categorical for discrete
   min_scale: 1.0e-4
+  scale: state          # state: a softplus head (the report's); parameter: state-independent, exp of a learned log (SB3's)
   lr: 5.0e-5
   l2: 0.0               # Keras-style l2 factor on the first layer's weights (the report's l2 is 0.01, never applied)
 critic:

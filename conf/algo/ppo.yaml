@@ -21,12 +21,14 @@ critic_coef: 0.5
 loss_critic_type: l2
 lr_end_factor: 1.0       # both learning rates anneal linearly to lr * lr_end_factor (1.0: constant)
 max_grad_norm: 0.5       # per member
+init: torch_default      # orthogonal: SB3's init (gain sqrt 2 hidden, 0.01 policy heads, 1 value head, zero biases)
 actor:
   network: mlp
   num_cells: [64, 64]
   activation: tanh
   distribution: auto     # normal (tanh mean, softplus scale: rlpipe/policies.py) or categorical
   min_scale: 1.0e-4
+  scale: state          # state: a softplus head (the report's); parameter: state-independent, exp of a learned log (SB3's)
   lr: 3.0e-4
   l2: 0.0
 critic:

@@ -68,6 +68,8 @@ class MemberMajorSequential(nn.Sequential):
 
 def _stack_layers(modules: list[nn.Module]) -> nn.Module:
     first = modules[0]
+    if hasattr(type(first), "stack_members"):  # a module with parameters of its own stacks itself
+        return type(first).stack_members(modules)
     if isinstance(first, nn.Linear):
         return StackedLinear(modules)
     if isinstance(first, nn.RNNBase):
@@ -101,8 +103,10 @@ def stack_members(modules: list[nn.Module]) -> nn.Module:
 
 def _stacked_keys(module: nn.Module) -> set[str]:
     """The state-dict keys of `module` that carry a leading member dim (its StackedLinears')."""
-    return {f"{name}.{p}" if name else p for name, m in module.named_modules() if isinstance(m, StackedLinear)
+    keys = {f"{name}.{p}" if name else p for name, m in module.named_modules() if isinstance(m, StackedLinear)
             for p in ("weight", "bias")}
+    return keys | {f"{name}.{p}" if name else p for name, m in module.named_modules()
+                   for p in getattr(m, "member_parameters", ()) if hasattr(m, p)}
 
 
 def member_state_dict(module: nn.Module, k: int) -> dict[str, torch.Tensor]:

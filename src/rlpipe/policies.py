@@ -30,12 +30,17 @@ class GaussianHeads(nn.Module):
     """The report's action heads: a tanh mean and a softplus scale, one Normal per action dimension.
     The tanh is mapped onto the action bounds (the report's LunarLander has [-1, 1], where this is
     the identity; Pendulum's torque is [-2, 2], which a bare tanh mean could only half reach).
-    `min_scale` keeps the density finite where softplus underflows."""
+    `min_scale` keeps the density finite where softplus underflows. `scale="parameter"`: SB3's
+    state-independent scale instead, exp of a learned log-scale per action dimension (starting at 1)."""
 
-    def __init__(self, in_features: int, action_dim: int, min_scale: float, low=None, high=None):
+    def __init__(self, in_features: int, action_dim: int, min_scale: float, low=None, high=None,
+                 scale: str = "state"):
         super().__init__()
         self.loc = nn.Linear(in_features, action_dim)
-        self.scale = nn.Linear(in_features, action_dim)
+        if scale == "state":
+            self.scale = nn.Linear(in_features, action_dim)
+        else:
+            self.log_scale = nn.Parameter(torch.zeros(action_dim))
         self.min_scale = min_scale
         low = -torch.ones(action_dim) if low is None else torch.as_tensor(low, dtype=torch.float32)
         high = torch.ones(action_dim) if high is None else torch.as_tensor(high, dtype=torch.float32)
@@ -43,9 +48,30 @@ class GaussianHeads(nn.Module):
         self.register_buffer("loc_half_range", (high - low) / 2, persistent=False)
         self.register_buffer("loc_middle", (high + low) / 2, persistent=False)
 
+    # The parameters stack_members gives a leading member dim (rlpipe/members.py), besides Linears'.
+    member_parameters = ("log_scale",)
+
+    @classmethod
+    def stack_members(cls, heads: list[GaussianHeads]) -> GaussianHeads:
+        from rlpipe.members import StackedLinear
+
+        first = heads[0]
+        first.loc = StackedLinear([h.loc for h in heads])
+        if hasattr(first, "scale"):
+            first.scale = StackedLinear([h.scale for h in heads])
+        else:
+            first.log_scale = nn.Parameter(torch.stack([h.log_scale.detach() for h in heads]))
+        return first
+
     def forward(self, features: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         loc = self.loc_middle + self.loc_half_range * torch.tanh(self.loc(features))
-        return loc, F.softplus(self.scale(features)) + self.min_scale
+        if hasattr(self, "scale"):
+            return loc, F.softplus(self.scale(features)) + self.min_scale
+        scale = self.log_scale.exp()
+        if scale.dim() == 2:  # stacked [K, A]: member k's rows of the member-major batch get its own
+            rows = loc.numel() // loc.shape[-1]
+            return loc, scale.repeat_interleave(rows // scale.shape[0], dim=0).reshape(loc.shape)
+        return loc, scale.expand_as(loc)
 
 
 RECURRENT = {"lstm": LSTMModule, "gru": GRUModule}
@@ -81,7 +107,8 @@ def make_actor(cfg: DictConfig, env: EnvBase) -> ProbabilisticActor:
         one_hot = spec.__class__.__name__.startswith("OneHot")
         return ProbabilisticActor(TensorDictSequential(body, head), in_keys=["logits"], spec=spec, return_log_prob=True,
                                   distribution_class=OneHotCategorical if one_hot else Categorical)
-    heads = GaussianHeads(width, spec.shape[-1], cfg.min_scale, spec.space.low, spec.space.high)
+    heads = GaussianHeads(width, spec.shape[-1], cfg.min_scale, spec.space.low, spec.space.high,
+                          cfg.get("scale", "state"))
     head = TensorDictModule(heads, ["features"], ["loc", "scale"])
     return ProbabilisticActor(TensorDictSequential(body, head), in_keys=["loc", "scale"], spec=spec,
                               distribution_class=IndependentNormal, return_log_prob=True)
@@ -94,10 +121,26 @@ def actor_critic(cfg: DictConfig, env: EnvBase, seeds: list[int] | None) -> tupl
     def networks():
         activation = ACTIVATIONS[cfg.critic.get("activation", "relu")]
         critic = mlp(observation_size(env), 1, list(cfg.critic.num_cells), activation)
-        return nn.ModuleDict({"actor": make_actor(cfg.actor, env), "critic": critic})
+        actor = make_actor(cfg.actor, env)
+        if cfg.get("init", "torch_default") == "orthogonal":
+            orthogonal_init(actor, output_gain=0.01)
+            orthogonal_init(critic, output_gain=1.0)
+        return nn.ModuleDict({"actor": actor, "critic": critic})
 
     nets = build_members(networks, seeds)
     return nets["actor"], ValueOperator(nets["critic"], in_keys=["observation"])
+
+
+def orthogonal_init(module: nn.Module, output_gain: float) -> None:
+    """SB3's and CleanRL's PPO init: orthogonal weights with gain sqrt(2) for hidden layers and
+    `output_gain` for the last ones (the policy's heads: 0.01, the value's: 1), zero biases."""
+    linears = [m for m in module.modules() if isinstance(m, nn.Linear)]
+    heads = [m for m in module.modules() if isinstance(m, GaussianHeads)]
+    # The Gaussian heads' layers, or the last layer (a categorical actor's logits, the value).
+    outputs = {id(m) for h in heads for m in h.children() if isinstance(m, nn.Linear)} or {id(linears[-1])}
+    for layer in linears:
+        nn.init.orthogonal_(layer.weight, gain=output_gain if id(layer) in outputs else 2 ** 0.5)
+        nn.init.zeros_(layer.bias)
 
 
 def first_layer_l2(module: nn.Module, l2: float) -> list[dict]:

@@ -105,6 +105,7 @@ class ActorConfig:
     lr: float = 5e-5
     l2: float = 0.0
     activation: str = "relu"  # relu | tanh (rlpipe/networks.py ACTIVATIONS)
+    scale: str = "state"  # Gaussian scale: state (softplus head) | parameter (state-independent, SB3's)
 
 
 @dataclass
@@ -146,6 +147,7 @@ class PPOConfig(AlgoConfig):
     critic_coef: float = 0.5
     loss_critic_type: str = "l2"
     max_grad_norm: float | None = 0.5
+    init: str = "torch_default"  # or orthogonal (SB3's and CleanRL's PPO init: rlpipe/policies.py)
     actor: ActorConfig = field(default_factory=ActorConfig)
     critic: CriticConfig = field(default_factory=CriticConfig)
 
