@@ -1,7 +1,7 @@
 # @package _global_
 # Applied to `algo=ppo env=lunarlander`: RL Zoo's PPO LunarLander (hyperparams/ppo.yml, LunarLander-v2:
 # 16 envs x 1024 steps, minibatch 64, 4 epochs, gamma 0.999, gae_lambda 0.98, entropy 0.01, SB3's
-# lr 3e-4), 1M frames.
+# lr 3e-4), 1M frames, with SB3's orthogonal init.
 env:
   num_envs: 16
 
@@ -18,3 +18,4 @@ algo:
   gamma: 0.999
   gae_lambda: 0.98
   entropy_coef: 0.01
+  init: orthogonal      # SB3's init: IQM 249.1 against 143.2 with torch's default, where one member never landed (README)
