@@ -1,7 +1,7 @@
 # @package _global_
 # Applied to `algo=ppo env=lunarlander_continuous`: RL Zoo's PPO LunarLanderContinuous (hyperparams/
 # ppo.yml: 16 envs x 1024 steps, minibatch 64, 4 epochs, gamma 0.999, gae_lambda 0.98, entropy 0.01,
-# SB3's lr 3e-4), 1M frames, with SB3's state-independent Gaussian scale.
+# SB3's lr 3e-4), 1M frames, with SB3's orthogonal init and state-independent Gaussian scale.
 env:
   num_envs: 16
 
@@ -18,5 +18,6 @@ algo:
   gamma: 0.999
   gae_lambda: 0.98
   entropy_coef: 0.01
-  actor:
-    scale: parameter    # SB3's state-independent scale: IQM 244.5 against 215.5 with the softplus head (README)
+  init: orthogonal      # SB3's init and (below) its state-independent scale: IQM 256.8 with both, 244.5 with the
+  actor:                # scale alone, 215.5 with neither (README "Learning: PPO and SAC")
+    scale: parameter

@@ -32,6 +32,7 @@ algo:
   entropy_coef: 0.01
   critic_coef: 0.5
   loss_critic_type: l2
+  init: orthogonal
   actor:
     network: mlp
     num_cells:
@@ -42,6 +43,7 @@ algo:
     lr: 0.0003
     l2: 0.0
     activation: tanh
+    scale: parameter
   critic:
     num_cells:
     - 64
@@ -77,3 +79,4 @@ collector:
     auto_register_policy_transforms: false
 logger:
   backend: null
+search: null
