@@ -117,3 +117,11 @@ def test_orthogonal_init_and_a_state_independent_scale():
         heads.log_scale.copy_(torch.tensor([[0.0], [1.0]]))  # members apart: member k's rows take its own
     _, scale = heads(torch.randn(2 * 3, heads.loc.weight.shape[-1]))
     torch.testing.assert_close(scale, torch.tensor([[1.0]] * 3 + [[torch.e]] * 3))
+
+
+def test_a_one_seed_run_with_a_state_independent_scale_saves_a_loadable_best_policy(tmp_path):
+    """With one seed nothing is stacked: the best policy keeps the whole log-scale."""
+    overrides = [o for o in PPO_SMALL if o != "env=cartpole"] + ["env=pendulum", "algo.actor.scale=parameter"]
+    train(compose_config(overrides), tmp_path / "run")
+    report = evaluate(eval_config([f"run={tmp_path / 'run'}", "checkpoint=best", "episodes=2"]))
+    assert len(report["returns"]) == 2

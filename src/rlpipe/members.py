@@ -34,6 +34,8 @@ class StackedLinear(nn.Module):
     `baddbmm` does the work. Input [K, M, in] is used as it is; any other member-major input
     ([K * M, ..., in]) is viewed as [K, -1, in] and back."""
 
+    member_parameters = ("weight", "bias")  # carry the leading member dim (`_stacked_keys`)
+
     def __init__(self, linears: list[nn.Linear]):
         super().__init__()
         self.weight = nn.Parameter(torch.stack([layer.weight.detach() for layer in linears]))
@@ -102,11 +104,10 @@ def stack_members(modules: list[nn.Module]) -> nn.Module:
 
 
 def _stacked_keys(module: nn.Module) -> set[str]:
-    """The state-dict keys of `module` that carry a leading member dim (its StackedLinears')."""
-    keys = {f"{name}.{p}" if name else p for name, m in module.named_modules() if isinstance(m, StackedLinear)
-            for p in ("weight", "bias")}
-    return keys | {f"{name}.{p}" if name else p for name, m in module.named_modules()
-                   for p in getattr(m, "member_parameters", ()) if hasattr(m, p)}
+    """The state-dict keys of `module` that carry a leading member dim: the `member_parameters` of
+    its stacked layers (StackedLinear's weight and bias; a module that stacks itself names its own)."""
+    return {f"{name}.{p}" if name else p for name, m in module.named_modules()
+            for p in getattr(m, "member_parameters", ())}
 
 
 def member_state_dict(module: nn.Module, k: int) -> dict[str, torch.Tensor]:

@@ -37,7 +37,8 @@ class GaussianHeads(nn.Module):
                  scale: str = "state"):
         super().__init__()
         self.loc = nn.Linear(in_features, action_dim)
-        if scale == "state":
+        self.state_scale = scale == "state"
+        if self.state_scale:
             self.scale = nn.Linear(in_features, action_dim)
         else:
             self.log_scale = nn.Parameter(torch.zeros(action_dim))
@@ -48,24 +49,24 @@ class GaussianHeads(nn.Module):
         self.register_buffer("loc_half_range", (high - low) / 2, persistent=False)
         self.register_buffer("loc_middle", (high + low) / 2, persistent=False)
 
-    # The parameters stack_members gives a leading member dim (rlpipe/members.py), besides Linears'.
-    member_parameters = ("log_scale",)
-
     @classmethod
     def stack_members(cls, heads: list[GaussianHeads]) -> GaussianHeads:
+        """The K members' heads as one (rlpipe/members.py): stacked Linears, and the log-scales
+        stacked [K, A] and named as member parameters, so `member_state_dict` slices them."""
         from rlpipe.members import StackedLinear
 
         first = heads[0]
         first.loc = StackedLinear([h.loc for h in heads])
-        if hasattr(first, "scale"):
+        if first.state_scale:
             first.scale = StackedLinear([h.scale for h in heads])
         else:
             first.log_scale = nn.Parameter(torch.stack([h.log_scale.detach() for h in heads]))
+            first.member_parameters = ("log_scale",)
         return first
 
     def forward(self, features: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         loc = self.loc_middle + self.loc_half_range * torch.tanh(self.loc(features))
-        if hasattr(self, "scale"):
+        if self.state_scale:
             return loc, F.softplus(self.scale(features)) + self.min_scale
         scale = self.log_scale.exp()
         if scale.dim() == 2:  # stacked [K, A]: member k's rows of the member-major batch get its own
