@@ -37,7 +37,11 @@ class CollectorFailed(RuntimeError):
 
 class TrainingStopped(RuntimeError):
     """The run's `on_evaluate` callback asked it to stop (e.g. a search pruned the trial): it stopped
-    at that evaluation, after a checkpoint, without the final evaluation."""
+    at that evaluation, after a checkpoint, without the final evaluation. `frames`: all members'."""
+
+    def __init__(self, message: str, frames: int):
+        super().__init__(message)
+        self.frames = frames
 
 
 class TrainingInterrupted(RuntimeError):

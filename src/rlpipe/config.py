@@ -123,7 +123,7 @@ def check_config(cfg: DictConfig) -> None:
         _need(algo.alpha_lr > 0, "algo.alpha_lr", algo.alpha_lr, "> 0")
         te = algo.target_entropy
         _need(te == "auto" or isinstance(te, int | float), "algo.target_entropy", te, "auto or a number")
-    if algo.get("init") is not None and "clip_epsilon" in algo:
+    if algo.get("init") is not None:
         _need(algo.init in ("torch_default", "orthogonal"), "algo.init", algo.init, "torch_default or orthogonal")
     if OmegaConf.select(algo, "actor.scale") is not None:
         _need(algo.actor.scale in ("state", "parameter"), "algo.actor.scale", algo.actor.scale, "state or parameter")

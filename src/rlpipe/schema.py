@@ -80,16 +80,23 @@ class AlgoConfig:
 
 
 @dataclass
-class DQNConfig(AlgoConfig):
-    name: str = "dqn"
-    builder: str = "rlpipe.algos.dqn.make_agent"
-    updates_per_batch: int = 1
+class ReplayAlgoConfig(AlgoConfig):
+    """What the off-policy algorithms share (rlpipe/replay.py): collection per iteration, gradient
+    steps per iteration, and the replay buffer's draws, size and random warm-up."""
+
     frames_per_batch: int = 4
+    updates_per_batch: int = 1
     batch_size: int = 256
     buffer_size: int = 100_000
     init_random_frames: int = 10_000
-    lr: float = 5e-4
     loss_function: str = "l2"
+
+
+@dataclass
+class DQNConfig(ReplayAlgoConfig):
+    name: str = "dqn"
+    builder: str = "rlpipe.algos.dqn.make_agent"
+    lr: float = 5e-4
     double_dqn: bool = False
     target_update: TargetUpdateConfig = field(default_factory=TargetUpdateConfig)
     exploration: ExplorationConfig = field(default_factory=ExplorationConfig)
@@ -166,16 +173,13 @@ class SACCriticConfig:
 
 
 @dataclass
-class SACConfig(AlgoConfig):
+class SACConfig(ReplayAlgoConfig):
     name: str = "sac"
     builder: str = "rlpipe.algos.sac.make_agent"
     frames_per_batch: int = 1
-    updates_per_batch: int = 1
-    batch_size: int = 256
     buffer_size: int = 1_000_000
     init_random_frames: int = 100
     tau: float = 0.005
-    loss_function: str = "l2"
     learn_alpha: bool = True
     alpha_init: float = 1.0
     alpha_lr: float = 3e-4

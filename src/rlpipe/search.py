@@ -23,7 +23,6 @@ import optuna
 from omegaconf import DictConfig, OmegaConf
 
 from rlpipe.agent import ConfigError, TrainingStopped
-from rlpipe.schema import SearchConfig
 
 STUDY_FILE = "study.journal"
 
@@ -52,28 +51,23 @@ def flat_space(space) -> dict[str, dict]:
 
 
 def check_search(cfg: DictConfig) -> None:
-    """Each bad setting is one ConfigError line: unknown or mistyped keys, a parameter the config
-    does not have, an empty range, an unknown pruner, objective or backend."""
-    from rlpipe.schema import unknown_key
-
-    s = cfg.get("search")
+    """Each bad setting is one ConfigError line: a parameter the config does not have, an empty
+    range, an unknown pruner, objective or backend. (Unknown and mistyped search keys are Hydra's:
+    `search:` is the typed `schema.SearchConfig`.)"""
+    s = cfg.search
     if s is None:
         raise ConfigError("this config has no search: block (use an experiment with one, e.g. "
                           "experiment=mountaincar_dqn_optuna)")
-    bad = unknown_key({k: v for k, v in OmegaConf.to_container(s).items() if k != "space"}, SearchConfig, "search.")
-    if bad is not None:
-        raise ConfigError(f"{bad} is not a search setting")
     for key, allowed in (("objective", ("mean", "iqm")), ("direction", ("maximize", "minimize")),
                          ("backend", ("optuna", "ray"))):
-        if s.get(key, getattr(SearchConfig, key)) not in allowed:
-            raise ConfigError(f"search.{key}={s.get(key)} is not one of {', '.join(allowed)}")
-    pruner = s.get("pruner", {}).get("type", "median")
-    if pruner not in ("median", "successive_halving", "none"):
-        raise ConfigError(f"search.pruner.type={pruner} is not one of median, successive_halving, none")
+        if s[key] not in allowed:
+            raise ConfigError(f"search.{key}={s[key]} is not one of {', '.join(allowed)}")
+    if s.pruner.type not in ("median", "successive_halving", "none"):
+        raise ConfigError(f"search.pruner.type={s.pruner.type} is not one of median, successive_halving, none")
     for key in ("n_trials", "n_jobs"):
-        if int(s.get(key, 1)) < 1:
-            raise ConfigError(f"search.{key}={s.get(key)} must be an integer >= 1")
-    if not s.get("space"):
+        if s[key] < 1:
+            raise ConfigError(f"search.{key}={s[key]} must be an integer >= 1")
+    if not s.space:
         raise ConfigError("search.space is empty: name at least one parameter")
     for name, spec in flat_space(s.space).items():
         spec = OmegaConf.create(spec) if isinstance(spec, dict) else OmegaConf.create({"type": spec})
@@ -133,7 +127,7 @@ def train_trial(cfg: DictConfig, params: dict[str, Any], run_dir: Path, report) 
     objective and returns true to stop (prune) the run. Returns (objective, summary)."""
     from rlpipe.trainer import train
 
-    how = cfg.search.get("objective", "mean")
+    how = cfg.search.objective
     summary = train(trial_config(cfg, params), run_dir,
                     on_evaluate=lambda iteration, means: report(iteration, aggregate(means, how)))
     finals = list(summary["members"].values()) if "members" in summary else [summary["final_return_mean"]]
@@ -141,11 +135,11 @@ def train_trial(cfg: DictConfig, params: dict[str, Any], run_dir: Path, report) 
 
 
 def make_pruner(s: DictConfig, eval_every: int) -> optuna.pruners.BasePruner:
-    p = s.get("pruner", {})
-    warmup = int(p.get("warmup_evaluations", 5)) * eval_every  # in iterations: what trials report as steps
-    kind = p.get("type", "median")
+    p = s.pruner
+    warmup = p.warmup_evaluations * eval_every  # in iterations: what trials report as steps
+    kind = p.type
     if kind == "median":
-        return optuna.pruners.MedianPruner(n_startup_trials=int(p.get("startup_trials", 3)), n_warmup_steps=warmup)
+        return optuna.pruners.MedianPruner(n_startup_trials=p.startup_trials, n_warmup_steps=warmup)
     if kind == "successive_halving":
         return optuna.pruners.SuccessiveHalvingPruner(min_resource=max(1, warmup), reduction_factor=3)
     return optuna.pruners.NopPruner()
@@ -158,8 +152,8 @@ def open_study(cfg: DictConfig, directory: Path) -> optuna.Study:
     s = cfg.search
     storage = JournalStorage(JournalFileBackend(str(directory / STUDY_FILE)))
     return optuna.create_study(study_name=s.study_name, storage=storage, load_if_exists=True,
-                               direction=s.get("direction", "maximize"),
-                               sampler=optuna.samplers.TPESampler(seed=s.get("sampler_seed", 0)),
+                               direction=s.direction,
+                               sampler=optuna.samplers.TPESampler(seed=s.sampler_seed),
                                pruner=make_pruner(s, int(cfg.trainer.eval_every)))
 
 
@@ -181,21 +175,13 @@ def objective_fn(cfg: DictConfig, directory: Path):
         try:
             value, summary = train_trial(cfg, params, run_dir, report)
         except TrainingStopped as err:
-            trial.set_user_attr("frames", _frames_of(run_dir))
+            trial.set_user_attr("frames", err.frames)
             raise optuna.TrialPruned(str(err)) from None
         trial.set_user_attr("frames", summary["frames"])
         trial.set_user_attr("run_dir", str(run_dir.relative_to(directory)))
         return value
 
     return objective
-
-
-def _frames_of(run_dir: Path) -> int:
-    """Frames a stopped trial trained (all members), from its latest checkpoint."""
-    from rlpipe.run_outputs import last_checkpoint, load_checkpoint
-
-    latest = last_checkpoint(run_dir / "checkpoints")
-    return int(load_checkpoint(latest)["frames"]) if latest is not None else 0
 
 
 def _worker(cfg_container: dict, directory: str) -> None:
@@ -219,14 +205,14 @@ def requeue_interrupted(study: optuna.Study) -> int:
     """Trials left RUNNING by a killed search: marked failed, their parameters queued to run again."""
     stale = study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.RUNNING,))
     for trial in stale:
-        study._storage.set_trial_state_values(trial._trial_id, optuna.trial.TrialState.FAIL)
+        study.tell(trial.number, state=optuna.trial.TrialState.FAIL)
         study.enqueue_trial(trial.params, user_attrs={"requeued_from": trial.number})
     return len(stale)
 
 
 def search_dir(cfg: DictConfig) -> Path:
     s = cfg.search
-    return Path(s.dir) if s.get("dir") else Path("outputs") / "searches" / s.study_name
+    return Path(s.dir) if s.dir else Path("outputs") / "searches" / s.study_name
 
 
 def prepare(cfg: DictConfig) -> Path:
@@ -234,10 +220,10 @@ def prepare(cfg: DictConfig) -> Path:
     continues it); an unwritable one is one line."""
     directory = search_dir(cfg)
     journal = directory / STUDY_FILE
-    if journal.exists() and not cfg.search.get("resume", False):
+    if journal.exists() and not cfg.search.resume:
         raise ConfigError(f"{directory} already holds a search: continue it with search.resume=true, or give "
                           f"this one another search.study_name or search.dir")
-    if cfg.search.get("resume", False) and not journal.exists():
+    if cfg.search.resume and not journal.exists():
         raise ConfigError(f"search.resume=true: {journal} does not exist (no search to continue there)")
     try:
         directory.mkdir(parents=True, exist_ok=True)
@@ -252,12 +238,12 @@ def prepare(cfg: DictConfig) -> Path:
 
 def run_optuna(cfg: DictConfig, directory: Path) -> optuna.Study:
     study = open_study(cfg, directory)
-    if cfg.search.get("resume", False):
+    if cfg.search.resume:
         requeued = requeue_interrupted(study)
         print(f"resuming {directory}: {finished(study)} finished trials kept, {requeued} interrupted ones "
               f"queued again", file=sys.stderr)
     container = OmegaConf.to_container(cfg, resolve=True)
-    jobs = int(cfg.search.get("n_jobs", 1))
+    jobs = cfg.search.n_jobs
     if jobs == 1:
         _worker(container, str(directory))
     else:  # processes, not threads: each trial process trains on its own core
@@ -285,7 +271,7 @@ def write_best_config(directory: Path, cfg: DictConfig, params: dict[str, Any], 
             node = node.setdefault(p, {})
         node[leaf] = v
     header = (f"# @package _global_\n# Best of search {cfg.search.study_name} (trial {trial}, objective "
-              f"{cfg.search.get('objective', 'mean')} = {value:.2f} over {cfg.num_seeds} seeds).\n"
+              f"{cfg.search.objective} = {value:.2f} over {cfg.num_seeds} seeds).\n"
               f"# Copy into conf/tuned/<algo>_<env>.yaml, then re-run it on fresh seeds.\n")
     (directory / "best_config.yaml").write_text(header + OmegaConf.to_yaml(OmegaConf.create(nested)))
 

@@ -43,27 +43,27 @@ def run_ray(cfg: DictConfig, directory: Path) -> dict:
     from ray.tune.search.optuna import OptunaSearch
 
     s = cfg.search
-    ray.init(address=s.get("ray_address"), ignore_reinit_error=True, include_dashboard=False,
+    ray.init(address=s.ray_address, ignore_reinit_error=True, include_dashboard=False,
              log_to_driver=False)
-    mode = "max" if s.get("direction", "maximize") == "maximize" else "min"
+    mode = "max" if s.direction == "maximize" else "min"
     space = distributions(flat_space(s.space))
     iterations = int(cfg.trainer.iterations)
-    warmup = int(s.get("pruner", {}).get("warmup_evaluations", 5)) * int(cfg.trainer.eval_every)
-    scheduler = None if s.get("pruner", {}).get("type", "median") == "none" else ASHAScheduler(
+    warmup = s.pruner.warmup_evaluations * cfg.trainer.eval_every
+    scheduler = None if s.pruner.type == "none" else ASHAScheduler(
         time_attr="iteration", max_t=iterations + 1, grace_period=max(1, min(warmup, iterations)), reduction_factor=3)
     trainable = tune.with_parameters(_trainable, cfg_container=OmegaConf.to_container(cfg, resolve=True),
                                      directory=str(directory.resolve()))
     trainable = tune.with_resources(trainable, {"cpu": int(cfg.trainer.torch_threads)})
     storage = str((directory / "ray").resolve())
-    if s.get("resume", False) and tune.Tuner.can_restore(f"{storage}/{s.study_name}"):
+    if s.resume and tune.Tuner.can_restore(f"{storage}/{s.study_name}"):
         tuner = tune.Tuner.restore(f"{storage}/{s.study_name}", trainable, resume_errored=True)
     else:
         tuner = tune.Tuner(
             trainable,
             tune_config=tune.TuneConfig(metric="objective", mode=mode, num_samples=int(s.n_trials),
-                                        max_concurrent_trials=int(s.get("n_jobs", 1)), scheduler=scheduler,
+                                        max_concurrent_trials=s.n_jobs, scheduler=scheduler,
                                         search_alg=OptunaSearch(space=space, metric="objective", mode=mode,
-                                                                seed=int(s.get("sampler_seed", 0)))),
+                                                                seed=s.sampler_seed)),
             run_config=tune.RunConfig(name=s.study_name, storage_path=storage, verbose=0))
     results = tuner.fit()
     rows = []

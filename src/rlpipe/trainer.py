@@ -262,7 +262,7 @@ def train(cfg: DictConfig, run_dir: Path, resume: bool = False, member_seeds: li
     run = setup(cfg, run_dir, resume, member_seeds, on_evaluate)
     loop(run)  # stopped at the first evaluation already: one iteration, and the loop's clean exit
     if run.stopped_by == "on_evaluate":
-        raise TrainingStopped(f"stopped by on_evaluate at iteration {run.iteration} ({run.frames} frames)")
+        raise TrainingStopped(f"stopped by on_evaluate at iteration {run.iteration} ({run.frames} frames)", run.frames)
     if run.stopped_by is not None and run.iteration < run.t.iterations:
         raise TrainingInterrupted(f"{run.stopped_by} at iteration {run.iteration}: checkpoint saved; resume with\n"
                                   f"  python src/train.py resume={run_dir}", int(signal.Signals[run.stopped_by]))

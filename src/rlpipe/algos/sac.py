@@ -101,7 +101,12 @@ def make_agent(cfg: DictConfig, env: EnvBase, iterations: int, seeds: list[int] 
                                                             iterations * cfg.updates_per_batch))
     replay_buffer = transition_replay_buffer(cfg.buffer_size, cfg.batch_size, cfg.updates_per_batch, members,
                                              device)
-    agent = Agent(
+    def member_minibatches(batch):
+        # One draw of every update's rows, each minibatch [K, M]: the members' temperatures broadcast
+        # over it (MemberSACLoss).
+        return replay_buffer.sample().reshape(members, cfg.updates_per_batch, -1).unbind(1)
+
+    return Agent(
         policy=actor, collect_policy=actor, loss=loss, optimizer=optimizer,
         frames_per_batch=cfg.frames_per_batch * members, updates_per_batch=cfg.updates_per_batch, members=members,
         replay_buffer=replay_buffer, init_random_frames=cfg.init_random_frames * members,
@@ -110,9 +115,6 @@ def make_agent(cfg: DictConfig, env: EnvBase, iterations: int, seeds: list[int] 
         # The two Q-networks' parameters (and their targets') are stacked [2, K, ...] by SACLoss.
         member_dim=lambda name: 1 if "qvalue_network_params" in name else 0,
         metrics=lambda: {"alpha": loss.log_alpha.detach().exp().reshape(-1).tolist()},  # each member's
+        minibatches=member_minibatches if members > 1 else None,  # None: the Agent's replay draws
     )
-    if members > 1:  # the members' temperatures broadcast over [K, M] batches (MemberSACLoss)
-        draws = agent.minibatches
-        agent.minibatches = lambda batch: [m.reshape(members, -1) for m in draws(batch)]
-    return agent
 
