@@ -136,3 +136,99 @@ def test_dueling_heads_give_q_as_value_plus_centred_advantage(seeds):
     torch.testing.assert_close(q.mean(-1, keepdim=True), value)  # the advantages average to zero
     plain = get_method(cfg.algo.builder)(compose_config(["algo=dqn", "env=cartpole"]).algo, env, iterations=10)
     assert not any(isinstance(m, DuelingQNetwork) for m in plain.policy.modules())  # off by default
+
+
+def _random_rollout(env, steps: int, tensordict=None):
+    return env.rollout(steps, break_when_any_done=False, auto_reset=tensordict is None, tensordict=tensordict)
+
+
+def _expected_n_step(raw, n: int, gamma: float):
+    """Hand-computed n-step transitions of one [copies, time] rollout, flat and copy-major: for each
+    step t whose n-step window (or episode end) lies inside the rollout."""
+    rows = []
+    copies, steps = raw.shape
+    for c in range(copies):
+        for t in range(steps):
+            ret, k = 0.0, 0
+            while True:
+                ret += gamma ** k * raw["next", "reward"][c, t + k].item()
+                k += 1
+                if raw["next", "done"][c, t + k - 1] or k == n or t + k == steps:
+                    break
+            if t + k == steps and k < n and not raw["next", "done"][c, t + k - 1]:
+                continue  # its window runs past the rollout
+            end = t + k - 1
+            rows.append((raw["observation"][c, t], ret, k, raw["next", "observation"][c, end],
+                         raw["next", "terminated"][c, end].item()))
+    return rows
+
+
+@pytest.mark.parametrize("members", [1, 2])
+def test_n_step_transitions_equal_hand_computed_returns(members):
+    """CartPole's random episodes end within tens of steps: windows are cut by terminations, and
+    after one they must not bootstrap. Two batches: the first one's last steps wait for the second."""
+    from rlpipe.replay import transition_replay_buffer
+
+    n, gamma, steps = 3, 0.9, 40
+    cfg = compose_config(["algo=dqn", "env=cartpole", f"env.num_envs={2 * members}"])
+    env = make_env(cfg.env, train=True, seed=0)
+    first = _random_rollout(env, steps)
+    second = _random_rollout(env, steps, tensordict=first[..., -1]["next"].exclude("reward", "done", "terminated",
+                                                                                    "truncated"))
+    raw = torch.cat([first, second], -1)
+    buffer = transition_replay_buffer(800, 8, 1, members, "cpu", n_steps=n, gamma=gamma)
+    assert buffer.extend(first).numel() == 0  # all of it waits: its last n steps need the next batch
+    buffer.extend(second)
+    stored = buffer[:]
+    # Stored: the first batch's steps of every copy (member-major), in collection order.
+    copies = raw.shape[0]
+    want = [r for c in range(copies) for r in _expected_n_step(raw[c:c + 1], n, gamma)[:steps]]
+    assert len(stored) == copies * steps == len(want)
+    assert (stored["steps_to_next_obs"] > 1).any() and (stored["steps_to_next_obs"] < n).any()
+    assert stored["next", "terminated"].any()
+    for i, (obs, ret, k, next_obs, terminated) in enumerate(want):
+        torch.testing.assert_close(stored["observation"][i], obs)
+        assert stored["next", "reward"][i].item() == pytest.approx(ret, rel=1e-6)
+        assert stored["steps_to_next_obs"][i].item() == k
+        torch.testing.assert_close(stored["next", "observation"][i], next_obs)
+        assert stored["next", "terminated"][i].item() == terminated
+
+
+def test_n_step_dqn_target_is_the_n_step_return_plus_gamma_n_times_the_target_q():
+    agent, env = _agent(["algo=dqn", "env=cartpole", "env.num_envs=2", "algo.n_steps=3", "algo.gamma=0.9"])
+    first = _random_rollout(env, 30)
+    agent.replay_buffer.extend(agent.postproc(first) if agent.postproc else first)
+    agent.replay_buffer.extend(_random_rollout(env, 30, tensordict=first[..., -1]["next"].exclude(
+        "reward", "done", "terminated", "truncated")))
+    rows = agent.replay_buffer[:]
+    target = agent.loss.value_estimator.value_estimate(rows.clone()).squeeze(-1)
+    with torch.no_grad(), agent.loss.target_value_network_params.to_module(agent.loss.value_network):
+        next_q = agent.loss.value_network(rows["next"].clone())["action_value"].max(-1).values
+    k = rows["steps_to_next_obs"].float()
+    alive = (~rows["next", "terminated"].squeeze(-1)).float()
+    torch.testing.assert_close(target, rows["next", "reward"].squeeze(-1) + 0.9 ** k * alive * next_q)
+    assert (k == 3).any() and (alive == 0).any()
+
+
+def test_n_step_window_survives_a_checkpoint(tmp_path):
+    """The steps waiting for their window's end are part of the buffer's state: a buffer restored
+    from a checkpoint (read back with weights_only) writes what the original writes next."""
+    from rlpipe.replay import transition_replay_buffer
+
+    cfg = compose_config(["algo=dqn", "env=cartpole", "env.num_envs=2"])
+    env = make_env(cfg.env, train=True, seed=0)
+    batches = [_random_rollout(env, 4)]
+    for _ in range(3):
+        batches.append(_random_rollout(env, 4, tensordict=batches[-1][..., -1]["next"].exclude(
+            "reward", "done", "terminated", "truncated")))
+    original = transition_replay_buffer(100, 4, 1, 1, "cpu", n_steps=5, gamma=0.9)
+    for b in batches[:2]:
+        original.extend(b)
+    torch.save(original.state_dict(), tmp_path / "rb.pt")
+    restored = transition_replay_buffer(100, 4, 1, 1, "cpu", n_steps=5, gamma=0.9)
+    restored.load_state_dict(torch.load(tmp_path / "rb.pt", weights_only=True))
+    for b in batches[2:]:
+        original.extend(b)
+        restored.extend(b)
+    assert len(original) == len(restored) == 2 * 2 * 4  # held back: 2 batches of 4 steps cover n = 5
+    assert (original[:] == restored[:]).all()

@@ -14,6 +14,7 @@ init_random_frames: 10000 # uniform random policy before training starts
 lr: 5.0e-4
 lr_end_factor: 0.1        # learning rate decays linearly to lr * lr_end_factor over the run (1.0: constant)
 gamma: 0.99
+n_steps: 1                # n-step returns: reward over n steps, then gamma^n * the target Q (1: one-step TD)
 loss_function: l2         # squared TD error (TF-Agents element_wise_squared_loss); smooth_l1 for Huber
 double_dqn: true
 max_grad_norm: null

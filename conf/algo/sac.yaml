@@ -13,6 +13,7 @@ batch_size: 256
 buffer_size: 1000000     # per member
 init_random_frames: 100  # uniform random actions first (SB3 learning_starts)
 gamma: 0.99
+n_steps: 1               # n-step returns (1: one-step TD targets)
 tau: 0.005               # soft target update per gradient step
 loss_function: l2
 learn_alpha: true        # the entropy temperature is learned towards target_entropy

@@ -15,5 +15,7 @@ reward_shaping:               # training env only; env.reward_shaping=null switc
   position_coef: 0.1
   position_offset: 1.2
   velocity_coef: 0.1
+  form: bonus                 # the tutorial's r + Phi(s'); potential: r + gamma * Phi(s') - Phi(s) (policy-invariant)
+  gamma: ${algo.gamma}        # the potential form's discount: the algorithm's
 plot_ylim: [-250, 50]
 success: terminated      # evaluation success: the car reached the flag before the time limit

@@ -84,6 +84,9 @@ def check_config(cfg: DictConfig) -> None:
                   f"at most {most} here: this process may open {files} files and each worker process holds "
                   f"pipes and shared buffers (ulimit -n raises it)")
     _need(int(env.max_episode_steps) >= 1, "env.max_episode_steps", env.max_episode_steps, "an integer >= 1")
+    if OmegaConf.select(env, "reward_shaping.form") is not None:
+        _need(env.reward_shaping.form in ("bonus", "potential"), "env.reward_shaping.form", env.reward_shaping.form,
+              "bonus or potential")
 
     for key in ("lr", "actor.lr", "critic.lr"):
         if OmegaConf.select(algo, key) is not None:
@@ -140,6 +143,7 @@ def check_config(cfg: DictConfig) -> None:
         _need(1 <= algo.batch_size <= algo.buffer_size, "algo.batch_size", algo.batch_size,
               f"between 1 and algo.buffer_size={algo.buffer_size}")
         _need(algo.init_random_frames >= 0, "algo.init_random_frames", algo.init_random_frames, ">= 0")
+        _need(algo.get("n_steps", 1) >= 1, "algo.n_steps", algo.get("n_steps"), "an integer >= 1")
     if "buffer_size" in algo and "frames_per_batch" in algo and int(cfg.get("num_seeds", 1)) > 1:
         per_member = int(algo.frames_per_batch) * int(cfg.collector.get("num_workers", 1))
         _need(algo.buffer_size % per_member == 0, "algo.buffer_size", algo.buffer_size,

@@ -26,23 +26,42 @@ from rlpipe.torch_envs import TORCH_ENVS
 
 
 class MountainCarShaping(Transform):
-    """r' = r + position_coef * (position + position_offset) + velocity_coef * |velocity|.
+    """The tutorial's shaping, on the training env only, from Phi(s) = position_coef * (position +
+    position_offset) + velocity_coef * |velocity|:
 
-    Read from the observation after the step, as the tutorial's gym `RewardWrapper` reads
-    `unwrapped.state` after stepping (MountainCar's observation is that state, cast to float32).
-    TorchRL ships reward scaling and clipping but no observation-dependent shaping, hence this class.
+    - `form: bonus` (the tutorial's): r' = r + Phi(s'). It pays for being high and fast in every
+      state, so it can change which policy is optimal.
+    - `form: potential`: r' = r + gamma * Phi(s') - Phi(s), with Phi = 0 at a terminal state
+      (Ng, Harada and Russell 1999): potential-based, so every policy's return changes by -Phi(s0)
+      only and the optimal policy is the unshaped one. `gamma` must be the algorithm's.
+
+    Read from the raw observations (MountainCar's observation is its state, cast to float32), as
+    the tutorial's gym `RewardWrapper` reads `unwrapped.state` after stepping. TorchRL ships reward
+    scaling and clipping but no observation-dependent shaping, hence this class.
     """
 
-    def __init__(self, position_coef: float = 0.1, position_offset: float = 1.2, velocity_coef: float = 0.1):
+    def __init__(self, position_coef: float = 0.1, position_offset: float = 1.2, velocity_coef: float = 0.1,
+                 form: str = "bonus", gamma: float = 1.0):
         super().__init__(in_keys=["observation", "reward"], out_keys=["reward"])
+        if form not in ("bonus", "potential"):
+            raise ConfigError(f"env.reward_shaping.form={form!r}: must be bonus or potential")
         self.position_coef = position_coef
         self.position_offset = position_offset
         self.velocity_coef = velocity_coef
+        self.form = form
+        self.gamma = gamma
+
+    def potential(self, obs: torch.Tensor) -> torch.Tensor:
+        return self.position_coef * (obs[..., :1] + self.position_offset) + self.velocity_coef * obs[..., 1:2].abs()
 
     def _step(self, tensordict: TensorDictBase, next_tensordict: TensorDictBase) -> TensorDictBase:
-        obs = next_tensordict.get("observation")
-        bonus = self.position_coef * (obs[..., :1] + self.position_offset) + self.velocity_coef * obs[..., 1:2].abs()
-        next_tensordict.set("reward", next_tensordict.get("reward") + bonus)
+        after = self.potential(next_tensordict.get("observation"))
+        if self.form == "bonus":
+            shaping = after
+        else:
+            terminated = next_tensordict.get("terminated").to(after.dtype).reshape(after.shape)
+            shaping = self.gamma * (1.0 - terminated) * after - self.potential(tensordict.get("observation"))
+        next_tensordict.set("reward", next_tensordict.get("reward") + shaping)
         return next_tensordict
 
 

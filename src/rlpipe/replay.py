@@ -1,11 +1,17 @@
 """The replay buffer the off-policy algorithms share (DQN, SAC): a FIFO `TensorDictReplayBuffer` of
 transitions, one storage for all members (rlpipe/members.py), each member writing and drawing only
-its own rows."""
+its own rows. With `n_steps` > 1 each stored transition is an n-step one (`NStepTransitions`)."""
 
 from __future__ import annotations
 
-from tensordict import TensorDictBase
+from typing import Any
+
+import torch
+
+from tensordict import TensorDict, TensorDictBase
 from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
+from torchrl.data.postprocs import MultiStep
+from torchrl.envs import Transform
 
 from rlpipe.members import MemberSampler
 
@@ -13,18 +19,76 @@ from rlpipe.members import MemberSampler
 # distribution's parameters) is not stored.
 TRANSITION_KEYS = ["observation", "action", ("next", "observation"), ("next", "reward"),
                    ("next", "terminated"), ("next", "truncated"), ("next", "done")]
+END_KEYS = ["terminated", "truncated", "done"]
 
 
-def transition_replay_buffer(capacity: int, batch_size: int, updates_per_batch: int, members: int,
-                             device: str) -> TensorDictReplayBuffer:
+class NStepTransitions(Transform):
+    """The buffer's write transform for n-step returns: along each env copy's time dim (the
+    collector's batch is [copies, time], member-major), TorchRL's `MultiStep` gives transition t the
+    discounted reward of steps t .. t+n-1, the observation after them, and `steps_to_next_obs`
+    (TorchRL's TD0 value estimator discounts the bootstrap by gamma to that power). A window stops
+    at its episode's end.
+
+    Why not TorchRL's `MultiStepTransform`, which does this across batches: it holds back exactly n
+    steps, so its first write is shorter than the others, and `MemberSampler` needs every write the
+    same size; and it keeps step t's own terminated flag on the n-step transition, so a window that
+    reaches a termination after step t bootstraps from the terminal observation. Here the last
+    whole batches covering n steps wait for the next batch (kept in checkpoints), and the flags are
+    those of the window's last step. The rows leave flat, as the 1-D storage holds them."""
+
+    def __init__(self, n_steps: int, gamma: float):
+        super().__init__()
+        self.n_steps = n_steps
+        self.multi_step = MultiStep(gamma, n_steps)
+        self._window: TensorDictBase | None = None
+
+    def _inv_call(self, batch: TensorDictBase) -> TensorDictBase | None:
+        batch = batch.select(*TRANSITION_KEYS)
+        # MultiStep takes the entries of "next" other than rewards and end flags from the window's
+        # last step: copies of the flags under other names come out as that step's flags.
+        for key in END_KEYS:
+            batch["next", f"window_{key}"] = batch["next", key]
+        steps = batch.shape[-1]
+        held = -(-self.n_steps // steps) * steps  # whole batches: every write has `steps` per copy
+        steps_so_far = batch if self._window is None else torch.cat([self._window, batch], -1)
+        self._window = steps_so_far[..., -held:].copy()
+        if steps_so_far.shape[-1] <= held:  # the first batches only fill the window
+            return None
+        out = self.multi_step(steps_so_far)[..., :-held]
+        for key in END_KEYS:
+            out["next", key] = out["next", f"window_{key}"]
+        return out.select(*TRANSITION_KEYS, "steps_to_next_obs").reshape(-1)
+
+    def get_extra_state(self) -> dict[str, Any]:
+        window = self._window
+        if window is None:
+            return {"window": None}
+        return {"window": window.to_dict(), "batch_size": list(window.batch_size),
+                "device": None if window.device is None else str(window.device)}
+
+    def set_extra_state(self, state: dict[str, Any]) -> None:
+        self._window = None if state["window"] is None else TensorDict(
+            state["window"], batch_size=state["batch_size"], device=state["device"])
+
+
+def transition_replay_buffer(capacity: int, batch_size: int, updates_per_batch: int, members: int, device: str,
+                             n_steps: int = 1, gamma: float = 1.0) -> TensorDictReplayBuffer:
     """`capacity` and `batch_size` per member. One draw holds all of an iteration's minibatches
-    (`Agent.minibatches` splits it): `batch_size x updates_per_batch` rows of each member."""
+    (`Agent.minibatches` splits it): `batch_size x updates_per_batch` rows of each member. With
+    `n_steps` > 1 the collector's batches come with their time dim (`transition_postproc`)."""
     return TensorDictReplayBuffer(
         storage=LazyTensorStorage(capacity * members, device=device),
         batch_size=batch_size * updates_per_batch * members,
-        sampler=MemberSampler(members, capacity=capacity * members) if members > 1 else None)
+        sampler=MemberSampler(members, capacity=capacity * members) if members > 1 else None,
+        transform=NStepTransitions(n_steps, gamma) if n_steps > 1 else None)
 
 
 def store_transitions(batch: TensorDictBase) -> TensorDictBase:
     """The collector's postproc: what the buffer keeps, in collection order (member-major)."""
     return batch.select(*TRANSITION_KEYS).reshape(-1)
+
+
+def transition_postproc(n_steps: int):
+    """The collector's postproc for `transition_replay_buffer(n_steps=...)`: flat transitions, or with
+    n-step returns the batch as collected, [copies, time], for `NStepTransitions` to run along time."""
+    return store_transitions if n_steps == 1 else None

@@ -90,6 +90,7 @@ class ReplayAlgoConfig(AlgoConfig):
     buffer_size: int = 100_000
     init_random_frames: int = 10_000
     loss_function: str = "l2"
+    n_steps: int = 1  # n-step returns (rlpipe/replay.py NStepTransitions); 1: one-step TD targets
 
 
 @dataclass

@@ -15,7 +15,7 @@ from rlpipe.envs import is_discrete, observation_size
 from rlpipe.exploration import LinearEGreedyModule
 from rlpipe.members import build_members
 from rlpipe.networks import DuelingQNetwork, init_tf_agents_q_network, mlp
-from rlpipe.replay import store_transitions, transition_replay_buffer
+from rlpipe.replay import transition_postproc, transition_replay_buffer
 
 
 def make_agent(cfg: DictConfig, env: EnvBase, iterations: int, seeds: list[int] | None = None,
@@ -71,7 +71,7 @@ def make_agent(cfg: DictConfig, env: EnvBase, iterations: int, seeds: list[int] 
                                                             iterations * cfg.updates_per_batch))
 
     replay_buffer = transition_replay_buffer(cfg.buffer_size, cfg.batch_size, cfg.updates_per_batch, members,
-                                             device)
+                                             device, n_steps=cfg.n_steps, gamma=cfg.gamma)
 
     def metrics() -> dict[str, float]:
         # Probability that the collector acts uniformly at random (the schedule plus any floor).
@@ -83,5 +83,5 @@ def make_agent(cfg: DictConfig, env: EnvBase, iterations: int, seeds: list[int] 
         frames_per_batch=cfg.frames_per_batch * members, updates_per_batch=cfg.updates_per_batch, members=members,
         replay_buffer=replay_buffer, init_random_frames=cfg.init_random_frames * members,
         target_updater=target_updater, schedules=schedules, max_grad_norm=cfg.max_grad_norm, metrics=metrics,
-        postproc=store_transitions,
+        postproc=transition_postproc(cfg.n_steps),
     )

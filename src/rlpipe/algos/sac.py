@@ -17,7 +17,7 @@ from rlpipe.agent import Agent, ConfigError
 from rlpipe.envs import is_discrete, observation_size
 from rlpipe.members import build_members
 from rlpipe.networks import mlp
-from rlpipe.replay import store_transitions, transition_replay_buffer
+from rlpipe.replay import transition_postproc, transition_replay_buffer
 
 
 class Concat(nn.Module):
@@ -100,7 +100,7 @@ def make_agent(cfg: DictConfig, env: EnvBase, iterations: int, seeds: list[int] 
         schedules.append(torch.optim.lr_scheduler.LinearLR(optimizer, 1.0, cfg.lr_end_factor,
                                                             iterations * cfg.updates_per_batch))
     replay_buffer = transition_replay_buffer(cfg.buffer_size, cfg.batch_size, cfg.updates_per_batch, members,
-                                             device)
+                                             device, n_steps=cfg.n_steps, gamma=cfg.gamma)
     def member_minibatches(batch):
         # One draw of every update's rows, each minibatch [K, M]: the members' temperatures broadcast
         # over it (MemberSACLoss).
@@ -111,7 +111,7 @@ def make_agent(cfg: DictConfig, env: EnvBase, iterations: int, seeds: list[int] 
         frames_per_batch=cfg.frames_per_batch * members, updates_per_batch=cfg.updates_per_batch, members=members,
         replay_buffer=replay_buffer, init_random_frames=cfg.init_random_frames * members,
         target_updater=target_updater, schedules=schedules, max_grad_norm=cfg.max_grad_norm,
-        postproc=store_transitions,
+        postproc=transition_postproc(cfg.n_steps),
         # The two Q-networks' parameters (and their targets') are stacked [2, K, ...] by SACLoss.
         member_dim=lambda name: 1 if "qvalue_network_params" in name else 0,
         metrics=lambda: {"alpha": loss.log_alpha.detach().exp().reshape(-1).tolist()},  # each member's
