@@ -176,16 +176,36 @@ def test_defaults_differ_from_the_tutorial_only_where_documented():
 def test_final_policy_choice_does_not_change_training(tmp_path):
     """trainer.final_policy picks the reported agent after training: the same seed gives the same
     curve and weights either way, only the reported agent differs."""
+    from rlpipe.saved_agents import resolve
+
     strip = lambda rows: [{k: v for k, v in r.items() if k not in ("wall_time_s", "iterations_per_s")} for r in rows]  # noqa: E731
     runs = {}
-    for policy in ("best_eval", "last"):
-        cfg = compose_config([*SMALL, f"trainer.final_policy={policy}"])
+    for policy in ("best_eval", "last", "validated"):
+        cfg = compose_config([*SMALL, f"trainer.final_policy={policy}", "trainer.validation_candidates=2",
+                              "trainer.validation_episodes=4"])
         runs[policy] = train(cfg, tmp_path / policy)
     rows = {p: strip(read_metrics(tmp_path / p / "metrics.csv")) for p in runs}
-    assert rows["best_eval"] == rows["last"]
-    assert runs["best_eval"]["last_policy_return"] == runs["last"]["last_policy_return"]
+    assert rows["best_eval"] == rows["last"] == rows["validated"]
+    assert runs["best_eval"]["last_policy_return"] == runs["last"]["last_policy_return"] == \
+        runs["validated"]["last_policy_return"]
     assert runs["last"]["final_return_mean"] == runs["last"]["last_policy_return"]["mean"]
     assert runs["best_eval"]["final_return_mean"] == runs["best_eval"]["best_eval_policy_return"]["mean"]
+
+    # validated: the 2 best of the 4 periodic evaluations (0, 100, 200, 300) and the last weights,
+    # each on the same 4 validation episodes; the best of those is reported on the 100 test episodes.
+    v = runs["validated"]
+    candidates = v["validation"]
+    assert len(candidates) == 3 and candidates[-1]["last"] and candidates[-1]["iteration"] == 300
+    evaluations = {int(r["iteration"]): float(r["eval_return_mean"]) for r in read_metrics(tmp_path / "validated" /
+                                                                                           "metrics.csv")
+                   if r["eval_return_mean"] not in ("", None)}
+    assert [c["eval_return_mean"] for c in candidates[:2]] == pytest.approx(sorted(evaluations.values())[::-1][:2])
+    chosen = max(candidates, key=lambda c: c["validation_return_mean"])
+    assert v["validated_iteration"] == chosen["iteration"]
+    assert v["final_return_mean"] == v["validated_policy_return"]["mean"]
+    assert "validation" not in runs["best_eval"]
+    run_dir, path = resolve(str(tmp_path / "validated"), None, "validated")
+    assert load_checkpoint(path)["iteration"] == chosen["iteration"]
 
 
 def test_runs_started_together_each_get_their_own_directory(tmp_path):

@@ -62,6 +62,11 @@ def resolve(run: str | None, pretrained: str | None, checkpoint: str) -> tuple[P
             raise AgentLoadError(f"{run_dir} has no best_policy.pt (written when training ends): "
                                  "use checkpoint=latest")
         return run_dir, run_dir / "best_policy.pt"
+    if checkpoint == "validated":
+        if not (run_dir / "validated_policy.pt").is_file():
+            raise AgentLoadError(f"{run_dir} has no validated_policy.pt (written when a run with "
+                                 "trainer.final_policy=validated ends): use checkpoint=best")
+        return run_dir, run_dir / "validated_policy.pt"
     path = Path(checkpoint)
     if not path.is_file():
         raise AgentLoadError(f"checkpoint {path} does not exist")

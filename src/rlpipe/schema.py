@@ -22,6 +22,8 @@ class TrainerConfig:
     eval_episodes: int = 10
     final_eval_episodes: int = 100
     final_policy: str = "best_eval"
+    validation_candidates: int = 5
+    validation_episodes: int = 50
     log_every: int = 200
     checkpoint_every: int = 10_000
     keep_checkpoints: int = 3

@@ -166,6 +166,8 @@ class Member:
     logger: Any = None
     best: dict = field(default_factory=lambda: {"eval_return_mean": -float("inf"), "iteration": None,
                                                 "policy": None})
+    # `trainer.final_policy=validated`: the best few evaluations' weights, best first (same keys as `best`).
+    candidates: list[dict] = field(default_factory=list)
 
 
 @dataclass
@@ -208,10 +210,18 @@ class Run:
         self.eval_mean, self.eval_std = returns.mean(1), returns.std(1)
         RUN_LOG.info(f"iteration {self.iteration}: eval return " + ", ".join(
             f"{m:.1f}" for m in self.eval_mean.tolist()) + (f" (seeds {self.seeds})" if len(self.members) > 1 else ""))
+        keep = self.t.validation_candidates if self.t.final_policy == "validated" else 0
         for k, member in enumerate(self.members):
-            if self.eval_mean[k] > member.best["eval_return_mean"]:  # a state dict copy: small
-                member.best.update(eval_return_mean=self.eval_mean[k].item(), iteration=self.iteration,
-                                   policy=member_state_dict(self.agent.policy, k))
+            mean = self.eval_mean[k].item()
+            policy = None
+            if mean > member.best["eval_return_mean"]:  # a state dict copy: small
+                policy = member_state_dict(self.agent.policy, k)
+                member.best.update(eval_return_mean=mean, iteration=self.iteration, policy=policy)
+            if keep and (len(member.candidates) < keep or mean > member.candidates[-1]["eval_return_mean"]):
+                policy = policy if policy is not None else member_state_dict(self.agent.policy, k)
+                member.candidates.append({"eval_return_mean": mean, "iteration": self.iteration, "policy": policy})
+                # stable: of equal evaluations the earlier stays ahead, as `best` keeps the first maximum
+                member.candidates = sorted(member.candidates, key=lambda c: -c["eval_return_mean"])[:keep]
         if self.on_evaluate is not None and self.on_evaluate(self.iteration, self.eval_mean.tolist()):
             self.stopped_by = "on_evaluate"
 
@@ -221,6 +231,7 @@ class Run:
         state = {"agent": self.agent.state_dict(), "iteration": self.iteration, "frames": self.frames,
                  "algo": cfg.algo.name, "env": cfg.env.name, "config": OmegaConf.to_container(cfg, resolve=True),
                  "member_seeds": self.seeds, "rng": rng_state(), "best": [m.best for m in self.members],
+                 "candidates": [m.candidates for m in self.members],
                  "last_eval": [self.eval_mean.tolist(), self.eval_std.tolist()],
                  "random_return": self.random_return, "wall_time_s": time.perf_counter() - self.start,
                  "envs": env_state.collector_snapshot(self.collector, self.eval_env)}  # None: not restorable
@@ -346,8 +357,10 @@ def setup(cfg: DictConfig, run_dir: Path, resume: bool, member_seeds: list[int] 
     else:
         run.random_return = resumed["random_return"]
         run.eval_mean, run.eval_std = (torch.tensor(x) for x in resumed["last_eval"])
-        for m, best in zip(members, resumed["best"], strict=True):
+        for m, best, candidates in zip(members, resumed["best"], resumed.get("candidates", [[]] * len(members)),
+                                       strict=True):
             m.best.update(best)
+            m.candidates = candidates
         run.start = time.perf_counter() - resumed["wall_time_s"]
         run.iteration, run.frames = resumed["iteration"], resumed["frames"]
         if resumed.get("envs") is not None:  # classic-control envs continue their episodes exactly
@@ -486,36 +499,75 @@ def check_parameters(run: Run) -> None:
             diverged(run, f"non-finite values in {name}", (~finite).nonzero()[0].item())
 
 
+def validate(run: Run, last_policies: list[dict], mean_returns: Callable[[], torch.Tensor],
+             load: Callable[[list[dict]], None]) -> list[list[dict]]:
+    """`trainer.final_policy=validated`: each member's candidates (its best few periodic evaluations'
+    weights, and its last weights), each re-evaluated on the same `validation_episodes` episodes of
+    their own (seeds s + 4: neither the periodic evaluations' nor the final test episodes). A
+    maximum over ~150 ten-episode evaluations is mostly luck; on 50 fresh episodes the luck is
+    small. Returns every member's candidates with their validation mean."""
+    options = [[*m.candidates, {"eval_return_mean": run.eval_mean[k].item(), "iteration": run.iteration,
+                                "policy": last_policies[k], "last": True}] for k, m in enumerate(run.members)]
+    for j in range(max(len(o) for o in options)):  # candidate j of every member at once; a member with fewer repeats its last
+        load([o[min(j, len(o) - 1)]["policy"] for o in options])
+        means = mean_returns().tolist()
+        for k, o in enumerate(options):
+            if j < len(o):
+                o[j]["validation_return_mean"] = means[k]
+    return options
+
+
 def finish(run: Run) -> dict:
-    """Evaluates the last and each member's best weights on the same fresh episodes, writes each
-    member's best_policy.pt, summary.json and curve; returns the run's summary (one seed: its own)."""
+    """Evaluates the last and each member's best weights (and with `final_policy=validated` the
+    validated ones) on the same fresh episodes, writes each member's best_policy.pt (and
+    validated_policy.pt), summary.json and curve; returns the run's summary (one seed: its own)."""
     cfg, t, agent = run.cfg, run.t, run.agent
     train_time = time.perf_counter() - run.start
     seeds, k_members = run.seeds, len(run.members)
 
-    def final_returns() -> list[dict[str, float]]:
-        env = make_env(cfg.env, train=False, seed=[s + 2 for s in seeds], num_envs=t.final_eval_episodes,
+    def returns(seed_offset: int, episodes: int) -> torch.Tensor:  # [K, episodes], the same episodes each call
+        env = make_env(cfg.env, train=False, seed=[s + seed_offset for s in seeds], num_envs=episodes,
                        policy_transforms=agent.env_transforms, device=cfg.get("device", "cpu"))
         r = episode_returns(env, agent.policy, cfg.env.max_episode_steps).reshape(k_members, -1)
         env.close()
-        return [{"mean": x.mean().item(), "std": x.std().item(), "min": x.min().item(), "max": x.max().item()}
-                for x in r]
+        return r
 
+    def final_returns() -> list[dict[str, float]]:  # the test episodes (seeds s + 2), never chosen on
+        return [{"mean": x.mean().item(), "std": x.std().item(), "min": x.min().item(), "max": x.max().item()}
+                for x in returns(2, t.final_eval_episodes)]
+
+    def load(policies: list[dict]) -> None:
+        for k, policy in enumerate(policies):
+            load_member_state_dict(agent.policy, k, policy)
+
+    last_policies = [member_state_dict(agent.policy, k) for k in range(k_members)]
     last = final_returns()
-    for k, m in enumerate(run.members):
+    for m in run.members:
         save_checkpoint(m.dir / "best_policy.pt", {"policy": m.best["policy"], "iteration": m.best["iteration"],
                                                    "algo": cfg.algo.name, "env": cfg.env.name})
-        load_member_state_dict(agent.policy, k, m.best["policy"])
+    load([m.best["policy"] for m in run.members])
     best_eval = final_returns()
+    validation = validated = None
+    if t.final_policy == "validated":
+        validation = validate(run, last_policies, lambda: returns(4, t.validation_episodes).mean(1), load)
+        chosen = [max(v, key=lambda c: c["validation_return_mean"]) for v in validation]
+        load([c["policy"] for c in chosen])
+        validated = final_returns()
+        for m, c in zip(run.members, chosen, strict=True):
+            save_checkpoint(m.dir / "validated_policy.pt", {"policy": c["policy"], "iteration": c["iteration"],
+                                                            "algo": cfg.algo.name, "env": cfg.env.name})
     summaries = []
     for k, m in enumerate(run.members):
-        final = best_eval[k] if t.final_policy == "best_eval" else last[k]
+        final = {"best_eval": best_eval, "last": last, "validated": validated}[t.final_policy][k]
         summary = {
             "algo": cfg.algo.name, "env": cfg.env.name, "seed": m.seed, "iterations": run.iteration,
             "frames": run.frames // k_members, "final_eval_episodes": t.final_eval_episodes,
             "final_policy": t.final_policy, **{f"final_return_{key}": v for key, v in final.items()},
             "last_policy_return": last[k], "best_eval_policy_return": best_eval[k],
             "best_eval_iteration": m.best["iteration"], "best_eval_return_mean": m.best["eval_return_mean"],
+            **({} if validation is None else {
+                "validated_policy_return": validated[k], "validated_iteration": chosen[k]["iteration"],
+                "validation": [{key: v for key, v in c.items() if key != "policy"} for c in validation[k]]}),
             "random_policy_return": run.random_return[k], "last_eval_return_mean": run.eval_mean[k].item(),
             "wall_time_s": train_time, "iterations_per_s": run.iteration / train_time, "versions": versions(),
         }
