@@ -255,3 +255,38 @@ def test_more_workers_than_this_machine_can_open_files_for_is_one_line(tmp_path)
     assert proc.returncode == 2
     last = proc.stderr.strip().splitlines()[-1]
     assert last.startswith("config error: collector.num_workers=1000000 is out of range: it must be at most")
+
+
+def test_init_from_starts_every_member_from_a_shipped_policy_and_its_target_too(tmp_path):
+    """init_from= is a fresh run (its own config, schedules, exploration) whose policy starts from
+    trained weights; here the shipped MountainCar DQN on a changed env (a weaker engine)."""
+    from rlpipe.members import member_state_dict
+    from rlpipe.run_outputs import load_checkpoint as load
+    from rlpipe.saved_agents import PRETRAINED_DIR
+    from rlpipe.trainer import setup
+
+    shipped = load(PRETRAINED_DIR / "dqn_mountaincar" / "policy.pt")["policy"]
+    cfg = compose_config([*SMALL, "num_seeds=2", "init_from=dqn_mountaincar", "+env.kwargs.force=0.0009"])
+    run = setup(cfg, tmp_path / "run", resume=False, member_seeds=None)
+    for k in range(2):
+        for key, value in member_state_dict(run.agent.policy, k).items():
+            torch.testing.assert_close(value, shipped[key])
+    online = run.agent.loss.value_network_params.flatten_keys()
+    target = run.agent.loss.target_value_network_params.flatten_keys()
+    for key in online.keys():
+        torch.testing.assert_close(target[key], online[key])
+    assert run.iteration == 0 and run.eval_mean.min() > -200  # the shipped agent reaches the flag at once
+
+
+@pytest.mark.parametrize("source, message", [
+    ("a2c_cartpole", "holds an algo=a2c agent; this run trains algo=dqn"),
+    ("dqn_mountaincar", r"does not fit this run's network \(module.0.module.0.weight is \[100, 2\] there, "
+                        r"\[64, 4\] here\)"),
+    ("no/such/run", "is not a run directory"),
+])
+def test_init_from_refuses_another_algorithm_or_network_in_one_line(tmp_path, source, message):
+    from rlpipe.agent import ConfigError
+
+    cfg = compose_config([*SMALL, "env=cartpole", *GENERIC_DQN, f"init_from={source}"])
+    with pytest.raises(ConfigError, match=message):
+        train(cfg, tmp_path / "run")

@@ -95,6 +95,19 @@ def read_checkpoint(path: Path) -> dict:
     return state
 
 
+def initial_policy(source: str, algo: str) -> dict:
+    """`init_from=`: the policy weights a fresh run starts from: a shipped agent's (by name) or a
+    one-seed run's or member directory's best_policy.pt, trained by the same algorithm."""
+    config_dir, path = (resolve(None, source, "best") if source in pretrained_names()
+                        else resolve(source, None, "best"))
+    state = read_checkpoint(path)
+    if state["algo"] != algo:
+        raise AgentLoadError(f"{path} holds an algo={state['algo']} agent; this run trains algo={algo}")
+    if "policy" not in state:
+        raise AgentLoadError(f"{path} holds no policy weights")
+    return state["policy"]
+
+
 def load_agent(run: str | None = None, pretrained: str | None = None, checkpoint: str = "latest") -> SavedAgent:
     config_dir, path = resolve(run, pretrained, checkpoint)
     cfg = OmegaConf.load(config_dir / "config.yaml")

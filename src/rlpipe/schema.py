@@ -222,6 +222,7 @@ class Config:
     num_seeds: int = 1  # members trained in one process, seeds seed .. seed + num_seeds - 1
     device: str = "cpu"  # networks, loss, replay storage and torch-native envs
     resume: str | None = None
+    init_from: str | None = None  # a shipped agent's name or a run directory: the policy's starting weights
     trainer: TrainerConfig = field(default_factory=TrainerConfig)
     algo: Any = MISSING
     env: Any = MISSING

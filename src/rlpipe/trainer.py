@@ -316,6 +316,8 @@ def setup(cfg: DictConfig, run_dir: Path, resume: bool, member_seeds: list[int] 
     spec_env.close()
     if resumed is not None:
         agent.load_state_dict(resumed["agent"])
+    elif cfg.get("init_from") is not None:
+        start_from(agent, cfg.init_from, cfg.algo.name)
     done_frames = resumed["frames"] if resumed is not None else 0
     if agent.env_transforms is not None:  # built before the agent: building it later shifts the seeds' streams
         for transform in agent.env_transforms():
@@ -369,6 +371,31 @@ def setup(cfg: DictConfig, run_dir: Path, resume: bool, member_seeds: list[int] 
             print("resume: these envs start new episodes (their simulator state cannot be saved)", file=sys.stderr)
         set_rng_state(resumed["rng"])
     return run
+
+
+def start_from(agent: Agent, source: str, algo: str) -> None:
+    """`init_from=`: every member's policy starts from a trained one's weights (a Q-network, an
+    actor); the rest (critics, optimizer, exploration, replay) starts fresh as the config says, and
+    target networks copy the loaded weights. A network of another shape is refused in one line."""
+    from rlpipe.saved_agents import AgentLoadError, initial_policy
+
+    try:
+        state = initial_policy(source, algo)
+    except AgentLoadError as err:
+        raise ConfigError(f"init_from={source}: {err}") from None
+    here = member_state_dict(agent.policy, 0)
+    if state.keys() != here.keys():
+        raise ConfigError(f"init_from={source}: its policy has other layers than this run's "
+                          f"({sorted(state.keys() ^ here.keys())[:3]} in one only)")
+    for key, value in here.items():
+        if state[key].shape != value.shape:
+            raise ConfigError(f"init_from={source}: its policy does not fit this run's network ({key} is "
+                              f"{list(state[key].shape)} there, {list(value.shape)} here)")
+    for k in range(agent.members):
+        load_member_state_dict(agent.policy, k, state)
+    if agent.target_updater is not None:  # TorchRL initialised the targets from the random weights
+        agent.target_updater.initialized = False
+        agent.target_updater.init_()
 
 
 def claim(run_dir: Path) -> None:
