@@ -32,3 +32,8 @@ q_network:
   output_weight_range: 0.03
   output_bias: -0.2
   dueling: false          # value + advantage heads on the shared hidden layers: Q = V + A - mean(A)
+prioritized_replay:       # proportional prioritized replay (rlpipe/prioritized.py); off: uniform draws
+  enabled: false
+  alpha: 0.6              # P(i) ~ (|TD error| + eps)^alpha
+  beta: 0.4               # importance weights (N P(i))^-beta, beta annealed linearly to 1 over the run
+  eps: 1.0e-6

@@ -80,6 +80,9 @@ class Agent:
     member_dim: Callable[[str], int] = lambda name: 0
     # The collected batch -> what each of this iteration's gradient steps trains on (None: the default).
     minibatches: Callable[[TensorDictBase], Iterable[TensorDictBase]] | None = None
+    # After each gradient step, its minibatch (with what the loss wrote into it, e.g. TD errors):
+    # prioritized replay's new priorities.
+    after_update: Callable[[TensorDictBase], None] | None = None
 
     def __post_init__(self):
         if self.minibatches is None:

@@ -11,6 +11,7 @@ import torch
 from tensordict import TensorDict, TensorDictBase
 from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 from torchrl.data.postprocs import MultiStep
+from torchrl.data.replay_buffers.samplers import Sampler
 from torchrl.envs import Transform
 
 from rlpipe.members import MemberSampler
@@ -72,14 +73,17 @@ class NStepTransitions(Transform):
 
 
 def transition_replay_buffer(capacity: int, batch_size: int, updates_per_batch: int, members: int, device: str,
-                             n_steps: int = 1, gamma: float = 1.0) -> TensorDictReplayBuffer:
+                             n_steps: int = 1, gamma: float = 1.0,
+                             sampler: Sampler | None = None) -> TensorDictReplayBuffer:
     """`capacity` and `batch_size` per member. One draw holds all of an iteration's minibatches
     (`Agent.minibatches` splits it): `batch_size x updates_per_batch` rows of each member. With
-    `n_steps` > 1 the collector's batches come with their time dim (`transition_postproc`)."""
+    `n_steps` > 1 the collector's batches come with their time dim (`transition_postproc`).
+    `sampler`: e.g. prioritized draws (rlpipe/prioritized.py); default uniform, per member."""
+    if sampler is None and members > 1:
+        sampler = MemberSampler(members, capacity=capacity * members)
     return TensorDictReplayBuffer(
         storage=LazyTensorStorage(capacity * members, device=device),
-        batch_size=batch_size * updates_per_batch * members,
-        sampler=MemberSampler(members, capacity=capacity * members) if members > 1 else None,
+        batch_size=batch_size * updates_per_batch * members, sampler=sampler,
         transform=NStepTransitions(n_steps, gamma) if n_steps > 1 else None)
 
 

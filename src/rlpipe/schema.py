@@ -62,6 +62,14 @@ class ExplorationConfig:
 
 
 @dataclass
+class PrioritizedReplayConfig:
+    enabled: bool = False
+    alpha: float = 0.6  # priority exponent (Schaul et al. 2016's proportional variant)
+    beta: float = 0.4  # importance-weight exponent at the start, annealed linearly to 1 over the run
+    eps: float = 1.0e-6  # added to |TD error|: no transition's probability falls to 0
+
+
+@dataclass
 class QNetworkConfig:
     num_cells: list[int] = field(default_factory=lambda: [100, 50])
     init: str = "tf_agents"
@@ -104,6 +112,7 @@ class DQNConfig(ReplayAlgoConfig):
     target_update: TargetUpdateConfig = field(default_factory=TargetUpdateConfig)
     exploration: ExplorationConfig = field(default_factory=ExplorationConfig)
     q_network: QNetworkConfig = field(default_factory=QNetworkConfig)
+    prioritized_replay: PrioritizedReplayConfig = field(default_factory=PrioritizedReplayConfig)
 
 
 @dataclass

@@ -469,6 +469,8 @@ def loop(run: Run) -> None:
             run.iteration += 1
             for minibatch in agent.minibatches(batch):  # replay draws, the fresh batch, or PPO's epochs
                 loss = run.update(minibatch)
+                if agent.after_update is not None:
+                    agent.after_update(minibatch)
                 if not torch.isfinite(loss).all():  # stop before a poisoned step reaches a checkpoint
                     values = loss.item() if agent.members == 1 else loss.tolist()
                     diverged(run, f"the loss is {values}", (~torch.isfinite(loss)).nonzero()[0].item())

@@ -15,7 +15,9 @@ from rlpipe.envs import is_discrete, observation_size
 from rlpipe.exploration import LinearEGreedyModule
 from rlpipe.members import build_members
 from rlpipe.networks import DuelingQNetwork, init_tf_agents_q_network, mlp
+from rlpipe.prioritized import PrioritizedMemberSampler
 from rlpipe.replay import transition_postproc, transition_replay_buffer
+from rlpipe.schedules import LinearAnneal
 
 
 def make_agent(cfg: DictConfig, env: EnvBase, iterations: int, seeds: list[int] | None = None,
@@ -70,8 +72,16 @@ def make_agent(cfg: DictConfig, env: EnvBase, iterations: int, seeds: list[int] 
         schedules.append(torch.optim.lr_scheduler.LinearLR(optimizer, 1.0, cfg.lr_end_factor,
                                                             iterations * cfg.updates_per_batch))
 
+    per = cfg.prioritized_replay
+    sampler = after_update = None
+    if per.enabled:
+        sampler = PrioritizedMemberSampler(members, cfg.buffer_size * members, per.alpha, per.beta, per.eps)
+        schedules.append(LinearAnneal(sampler.beta, per.beta, 1.0, iterations * cfg.updates_per_batch))
+
+        def after_update(minibatch):  # DQNLoss writes the squared TD error; priorities are |TD error|
+            replay_buffer.update_priority(minibatch["index"], minibatch["td_error"].sqrt())
     replay_buffer = transition_replay_buffer(cfg.buffer_size, cfg.batch_size, cfg.updates_per_batch, members,
-                                             device, n_steps=cfg.n_steps, gamma=cfg.gamma)
+                                             device, n_steps=cfg.n_steps, gamma=cfg.gamma, sampler=sampler)
 
     def metrics() -> dict[str, float]:
         # Probability that the collector acts uniformly at random (the schedule plus any floor).
@@ -83,5 +93,5 @@ def make_agent(cfg: DictConfig, env: EnvBase, iterations: int, seeds: list[int] 
         frames_per_batch=cfg.frames_per_batch * members, updates_per_batch=cfg.updates_per_batch, members=members,
         replay_buffer=replay_buffer, init_random_frames=cfg.init_random_frames * members,
         target_updater=target_updater, schedules=schedules, max_grad_norm=cfg.max_grad_norm, metrics=metrics,
-        postproc=transition_postproc(cfg.n_steps),
+        postproc=transition_postproc(cfg.n_steps), after_update=after_update,
     )
