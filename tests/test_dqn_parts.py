@@ -204,7 +204,7 @@ def test_n_step_dqn_target_is_the_n_step_return_plus_gamma_n_times_the_target_q(
     target = agent.loss.value_estimator.value_estimate(rows.clone()).squeeze(-1)
     with torch.no_grad(), agent.loss.target_value_network_params.to_module(agent.loss.value_network):
         next_q = agent.loss.value_network(rows["next"].clone())["action_value"].max(-1).values
-    k = rows["steps_to_next_obs"].float()
+    k = rows["steps_to_next_obs"].squeeze(-1).float()
     alive = (~rows["next", "terminated"].squeeze(-1)).float()
     torch.testing.assert_close(target, rows["next", "reward"].squeeze(-1) + 0.9 ** k * alive * next_q)
     assert (k == 3).any() and (alive == 0).any()
@@ -232,3 +232,28 @@ def test_n_step_window_survives_a_checkpoint(tmp_path):
         restored.extend(b)
     assert len(original) == len(restored) == 2 * 2 * 4  # held back: 2 batches of 4 steps cover n = 5
     assert (original[:] == restored[:]).all()
+
+
+def test_c51_acts_on_the_expected_return_and_its_loss_is_the_cross_entropy_to_the_projected_target():
+    """A terminal transition with reward 1.3 on the support -2, -1, 0, 1, 2: the target puts 0.7 on
+    atom 1 and 0.3 on atom 2 (its L2 projection); the loss is -sum m log p(s, a)."""
+    cfg = compose_config(["algo=dqn", "env=cartpole", "algo.double_dqn=true", "algo.distributional.enabled=true",
+                          "algo.distributional.atoms=5", "algo.distributional.v_min=-2", "algo.distributional.v_max=2"])
+    env = make_env(cfg.env, train=True, seed=0)
+    agent = make_agent(cfg.algo, env, iterations=10)
+    obs = torch.randn(3, 4, generator=torch.Generator().manual_seed(0))
+    acted = agent.policy(TensorDict({"observation": obs}, [3]))
+    log_p = acted["action_value"]  # [3, atoms, actions], log-probabilities over the atoms
+    assert log_p.shape == (3, 5, 2)
+    torch.testing.assert_close(log_p.exp().sum(1), torch.ones(3, 2))
+    expected_q = (log_p.exp() * torch.linspace(-2, 2, 5).view(1, 5, 1)).sum(1)
+    assert torch.equal(acted["action"], expected_q.argmax(-1))
+
+    # Two rows (TorchRL reads a trailing dim of 1 as the action's own): both terminal, reward 1.3.
+    batch = TensorDict({"observation": obs[:2], "action": torch.tensor([1, 0]), "next": {
+        "observation": obs[1:3], "reward": torch.full((2, 1), 1.3), "terminated": torch.ones(2, 1, dtype=torch.bool),
+        "truncated": torch.zeros(2, 1, dtype=torch.bool), "done": torch.ones(2, 1, dtype=torch.bool)}}, [2])
+    loss = agent.loss(batch)["loss"]
+    m = torch.tensor([0.0, 0.0, 0.0, 0.7, 0.3])
+    expected = torch.stack([-(m * log_p[0, :, 1]).sum(), -(m * log_p[1, :, 0]).sum()])
+    torch.testing.assert_close(loss, expected, rtol=1e-5, atol=1e-6)

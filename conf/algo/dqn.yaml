@@ -37,3 +37,8 @@ prioritized_replay:       # proportional prioritized replay (rlpipe/prioritized.
   alpha: 0.6              # P(i) ~ (|TD error| + eps)^alpha
   beta: 0.4               # importance weights (N P(i))^-beta, beta annealed linearly to 1 over the run
   eps: 1.0e-6
+distributional:           # C51 (Bellemare et al. 2017): TorchRL's DistributionalDQNLoss over a return distribution
+  enabled: false          # (its next action is the online network's: double DQN always; the loss is cross-entropy)
+  atoms: 51
+  v_min: -10.0            # the support's range: should cover the env's discounted returns
+  v_max: 10.0

@@ -6,7 +6,8 @@
 # with gradient_steps 8, exploration_fraction 0.2 to eps 0.07, net_arch [256, 256]; SB3's DQN: Huber
 # loss, gradient norm 10), laid out as this trainer steps it: 4 env copies per iteration and 2
 # gradient steps, so the same 0.5 updates per env step; with the tutorial's reward shaping
-# (conf/env/mountaincar.yaml) on the training env.
+# (conf/env/mountaincar.yaml) on the training env, and 3-step returns (algo.n_steps), which took it
+# from IQM -105.2 to -98.9 over seeds 0-4 (README "MountainCar in 120k env steps").
 defaults:
   - override /algo: dqn
   - override /env: mountaincar
@@ -31,6 +32,7 @@ algo:
   lr: 4.0e-3
   lr_end_factor: 1.0
   gamma: 0.98
+  n_steps: 3
   double_dqn: false
   loss_function: smooth_l1
   max_grad_norm: 10.0

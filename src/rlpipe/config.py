@@ -152,6 +152,13 @@ def check_config(cfg: DictConfig) -> None:
         _need(algo.buffer_size % per_member == 0, "algo.buffer_size", algo.buffer_size,
               f"a multiple of each member's frames per batch ({per_member}) with num_seeds > 1 "
               f"(rlpipe.members.MemberSampler)")
+    if OmegaConf.select(algo, "distributional.enabled"):
+        d = algo.distributional
+        _need(d.atoms >= 2, "algo.distributional.atoms", d.atoms, "an integer >= 2")
+        _need(d.v_min < d.v_max, "algo.distributional.v_min", d.v_min, f"< algo.distributional.v_max={d.v_max}")
+        _need(algo.double_dqn, "algo.double_dqn", algo.double_dqn,
+              "true with algo.distributional.enabled=true (TorchRL's DistributionalDQNLoss takes the next "
+              "action from the online network)")
     if "exploration" in algo:
         x = algo.exploration
         for key in ("eps_init", "eps_end", "base_epsilon"):

@@ -41,24 +41,44 @@ class DuelingQNetwork(nn.Module):
     """Dueling heads (Wang et al. 2016) on an MLP trunk: Q(s, a) = V(s) + A(s, a) - mean_a A(s, a).
     TorchRL's `DuelingMlpDQNet` builds the same from its own MLP blocks; this one keeps the trunk an
     `nn.Sequential` of `nn.Linear`s, which the tutorial's initialiser and the seed dimension
-    (rlpipe/members.py) handle as they handle `mlp`."""
+    (rlpipe/members.py) handle as they handle `mlp`. With `atoms` (C51), each head gives logits
+    per atom and they combine atom by atom, as in Rainbow: [..., atoms, actions]."""
 
-    def __init__(self, in_features: int, actions: int, num_cells: list[int], activation=nn.ReLU):
+    def __init__(self, in_features: int, actions: int, num_cells: list[int], activation=nn.ReLU,
+                 atoms: int | None = None):
         super().__init__()
         self.trunk = trunk(in_features, num_cells, activation)
         width = num_cells[-1] if num_cells else in_features
-        self.value = nn.Linear(width, 1)
-        self.advantage = nn.Linear(width, actions)
+        self.atoms, self.actions = atoms, actions
+        self.value = nn.Linear(width, atoms or 1)
+        self.advantage = nn.Linear(width, actions * (atoms or 1))
 
     def forward(self, observation):
         features = self.trunk(observation)
         advantage = self.advantage(features)
-        return self.value(features) + advantage - advantage.mean(-1, keepdim=True)
+        value = self.value(features)
+        if self.atoms is not None:
+            advantage, value = advantage.unflatten(-1, (self.atoms, self.actions)), value.unsqueeze(-1)
+        return value + advantage - advantage.mean(-1, keepdim=True)
+
+
+class DistributionalQNetwork(nn.Module):
+    """C51's output layout on a network with `atoms x actions` outputs: logits over the return
+    atoms for each action, [..., atoms, actions], as TorchRL's `DistributionalQValueActor` reads them."""
+
+    def __init__(self, net: nn.Module, atoms: int, actions: int):
+        super().__init__()
+        self.net, self.atoms, self.actions = net, atoms, actions
+
+    def forward(self, observation):
+        return self.net(observation).unflatten(-1, (self.atoms, self.actions))
 
 
 def init_tf_agents_q_network(net: nn.Module, output_weight_range: float = 0.03, output_bias: float = -0.2) -> None:
     """The tutorial's Q-network init: VarianceScaling(2.0) hidden layers, U(-r, r) output weights,
     constant output bias (for dueling heads: the advantage head; the value head is an output too)."""
+    if isinstance(net, DistributionalQNetwork):
+        net = net.net
     if isinstance(net, DuelingQNetwork):
         hidden, outputs = [m for m in net.trunk if isinstance(m, nn.Linear)], [net.value, net.advantage]
     else:

@@ -58,6 +58,8 @@ class NStepTransitions(Transform):
         out = self.multi_step(steps_so_far)[..., :-held]
         for key in END_KEYS:
             out["next", key] = out["next", f"window_{key}"]
+        # shaped as the reward: TorchRL's C51 loss broadcasts it against the return atoms
+        out["steps_to_next_obs"] = out["steps_to_next_obs"].unsqueeze(-1)
         return out.select(*TRANSITION_KEYS, "steps_to_next_obs").reshape(-1)
 
     def get_extra_state(self) -> dict[str, Any]:

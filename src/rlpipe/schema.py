@@ -70,6 +70,14 @@ class PrioritizedReplayConfig:
 
 
 @dataclass
+class DistributionalConfig:
+    enabled: bool = False
+    atoms: int = 51
+    v_min: float = -10.0
+    v_max: float = 10.0
+
+
+@dataclass
 class QNetworkConfig:
     num_cells: list[int] = field(default_factory=lambda: [100, 50])
     init: str = "tf_agents"
@@ -113,6 +121,7 @@ class DQNConfig(ReplayAlgoConfig):
     exploration: ExplorationConfig = field(default_factory=ExplorationConfig)
     q_network: QNetworkConfig = field(default_factory=QNetworkConfig)
     prioritized_replay: PrioritizedReplayConfig = field(default_factory=PrioritizedReplayConfig)
+    distributional: DistributionalConfig = field(default_factory=DistributionalConfig)
 
 
 @dataclass

@@ -7,14 +7,14 @@ import torch
 from omegaconf import DictConfig
 from tensordict.nn import TensorDictSequential
 from torchrl.envs import EnvBase
-from torchrl.modules import EGreedyModule, QValueActor
-from torchrl.objectives import DQNLoss, HardUpdate, SoftUpdate, ValueEstimators
+from torchrl.modules import DistributionalQValueActor, EGreedyModule, QValueActor
+from torchrl.objectives import DistributionalDQNLoss, DQNLoss, HardUpdate, SoftUpdate, ValueEstimators
 
 from rlpipe.agent import Agent, ConfigError
 from rlpipe.envs import is_discrete, observation_size
 from rlpipe.exploration import LinearEGreedyModule
 from rlpipe.members import build_members
-from rlpipe.networks import DuelingQNetwork, init_tf_agents_q_network, mlp
+from rlpipe.networks import DistributionalQNetwork, DuelingQNetwork, init_tf_agents_q_network, mlp
 from rlpipe.prioritized import PrioritizedMemberSampler
 from rlpipe.replay import transition_postproc, transition_replay_buffer
 from rlpipe.schedules import LinearAnneal
@@ -32,15 +32,26 @@ def make_agent(cfg: DictConfig, env: EnvBase, iterations: int, seeds: list[int] 
                           f"{action_spec.__class__.__name__} {tuple(action_spec.shape)}, continuous")
     members = 1 if seeds is None else len(seeds)
 
+    actions, cells = int(action_spec.n), list(cfg.q_network.num_cells)
+    dist = cfg.distributional
+    atoms = dist.atoms if dist.enabled else None
+
     def q_network():
-        build = DuelingQNetwork if cfg.q_network.get("dueling", False) else mlp
-        net = build(observation_size(env), int(action_spec.n), list(cfg.q_network.num_cells))
+        if cfg.q_network.dueling:
+            net = DuelingQNetwork(observation_size(env), actions, cells, atoms=atoms)
+        else:
+            net = mlp(observation_size(env), actions * (atoms or 1), cells)
+            net = DistributionalQNetwork(net, atoms, actions) if atoms else net
         if cfg.q_network.init == "tf_agents":
             init_tf_agents_q_network(net, cfg.q_network.output_weight_range, cfg.q_network.output_bias)
         return net
 
     net = build_members(q_network, seeds)
-    q_actor = QValueActor(net, in_keys=["observation"], spec=action_spec)
+    if atoms:  # greedy in the distribution's mean over the support
+        support = torch.linspace(dist.v_min, dist.v_max, atoms)
+        q_actor = DistributionalQValueActor(net, support=support, in_keys=["observation"], spec=action_spec)
+    else:
+        q_actor = QValueActor(net, in_keys=["observation"], spec=action_spec)
 
     x = cfg.exploration
     exploration = LinearEGreedyModule(action_spec, eps_init=float(x.eps_init), eps_end=float(x.eps_end),
@@ -54,9 +65,12 @@ def make_agent(cfg: DictConfig, env: EnvBase, iterations: int, seeds: list[int] 
     collect_policy = TensorDictSequential(q_actor, *explorers)
 
     # Unreduced: the trainer takes each member's mean (rlpipe.members.member_loss).
-    loss = DQNLoss(q_actor, loss_function=cfg.loss_function, delay_value=True, double_dqn=cfg.double_dqn,
-                   action_space=action_spec, reduction="none")
-    loss.make_value_estimator(ValueEstimators.TD0, gamma=cfg.gamma)
+    if atoms:  # its n-step targets come from steps_to_next_obs too; it has no pluggable value estimator
+        loss = DistributionalDQNLoss(q_actor, gamma=cfg.gamma, delay_value=True, reduction="none")
+    else:
+        loss = DQNLoss(q_actor, loss_function=cfg.loss_function, delay_value=True, double_dqn=cfg.double_dqn,
+                       action_space=action_spec, reduction="none")
+        loss.make_value_estimator(ValueEstimators.TD0, gamma=cfg.gamma)
     if cfg.target_update.tau is None:
         # TorchRL's HardUpdate copies when its counter, which runs 0..interval, equals interval: every
         # interval + 1 steps. TF-Agents' target_update_period=N copies every N steps.
@@ -78,8 +92,9 @@ def make_agent(cfg: DictConfig, env: EnvBase, iterations: int, seeds: list[int] 
         sampler = PrioritizedMemberSampler(members, cfg.buffer_size * members, per.alpha, per.beta, per.eps)
         schedules.append(LinearAnneal(sampler.beta, per.beta, 1.0, iterations * cfg.updates_per_batch))
 
-        def after_update(minibatch):  # DQNLoss writes the squared TD error; priorities are |TD error|
-            replay_buffer.update_priority(minibatch["index"], minibatch["td_error"].sqrt())
+        def after_update(minibatch):  # DQNLoss writes the squared TD error (priority: |TD error|), C51 its
+            error = minibatch["td_error"]  # cross-entropy (Rainbow's priority)
+            replay_buffer.update_priority(minibatch["index"], error if atoms else error.sqrt())
     replay_buffer = transition_replay_buffer(cfg.buffer_size, cfg.batch_size, cfg.updates_per_batch, members,
                                              device, n_steps=cfg.n_steps, gamma=cfg.gamma, sampler=sampler)
 
