@@ -257,3 +257,39 @@ def test_c51_acts_on_the_expected_return_and_its_loss_is_the_cross_entropy_to_th
     m = torch.tensor([0.0, 0.0, 0.0, 0.7, 0.3])
     expected = torch.stack([-(m * log_p[0, :, 1]).sum(), -(m * log_p[1, :, 0]).sum()])
     torch.testing.assert_close(loss, expected, rtol=1e-5, atol=1e-6)
+
+
+@pytest.mark.parametrize("seeds", [None, [0, 1]])
+def test_noisy_nets_act_with_noise_evaluate_on_the_means_and_redraw_after_each_step(seeds):
+    from torchrl.envs import ExplorationType, set_exploration_type
+
+    from rlpipe.trainer import make_update
+
+    cfg = compose_config(["algo=dqn", "env=cartpole", "env.num_envs=2", "algo.q_network.noisy=true",
+                          "algo.batch_size=8"])
+    env = make_env(cfg.env, train=True, seed=seeds or 0)
+    agent = make_agent(cfg.algo, env, iterations=10, seeds=seeds)
+    members = len(seeds or [0])
+    obs = TensorDict({"observation": torch.randn(members * 6, 4, generator=torch.Generator().manual_seed(1))},
+                     [members * 6])
+    from torchrl.modules import reset_noise
+
+    def q_values(mode):
+        with set_exploration_type(mode):
+            return agent.policy(obs.clone())["action_value"]
+
+    before = {mode: q_values(mode) for mode in (ExplorationType.RANDOM, ExplorationType.DETERMINISTIC)}
+    agent.policy.apply(reset_noise)
+    # Collection (RANDOM) acts on the noisy weights, evaluation (DETERMINISTIC) on their means.
+    assert not torch.allclose(q_values(ExplorationType.RANDOM), before[ExplorationType.RANDOM])
+    assert torch.equal(q_values(ExplorationType.DETERMINISTIC), before[ExplorationType.DETERMINISTIC])
+    assert not torch.allclose(before[ExplorationType.RANDOM], before[ExplorationType.DETERMINISTIC])
+    noisy = [m for m in agent.policy.modules() if hasattr(m, "weight_sigma")]
+    for _ in range(4):
+        agent.replay_buffer.extend(agent.postproc(env.rollout(4, break_when_any_done=False)))
+    noise, sigma = noisy[0].weight_epsilon.clone(), noisy[0].weight_sigma.detach().clone()
+    minibatch = next(iter(agent.minibatches(None)))
+    make_update(agent, compile=False)(minibatch)
+    agent.after_update(minibatch)
+    assert not torch.equal(noisy[0].weight_sigma, sigma)  # the noise scale is learned (the loss ran with noise)
+    assert not torch.equal(noisy[0].weight_epsilon, noise)  # and the noise redrawn

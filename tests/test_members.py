@@ -122,6 +122,7 @@ def fixed_noise(monkeypatch):
       "algo.distributional.v_min=-5", "algo.distributional.v_max=5"], _dqn_rows),
     (["algo=dqn", "env=cartpole", "algo.double_dqn=true", "algo.distributional.enabled=true",
       "algo.q_network.dueling=true"], _dqn_rows),
+    (["algo=dqn", "env=cartpole", "algo.q_network.noisy=true"], _dqn_rows),  # each member's own weight noise
     (["algo=a2c", "env=cartpole", "algo.max_grad_norm=0.05", "env.num_envs=2"], _a2c_segments),
     (["algo=ppo", "env=cartpole", "algo.max_grad_norm=0.05", "algo.clip_value=0.2"], _ppo_rows),
     (["algo=ppo", "env=pendulum", "algo.actor.scale=parameter"], _ppo_continuous_rows),

@@ -32,6 +32,9 @@ q_network:
   output_weight_range: 0.03
   output_bias: -0.2
   dueling: false          # value + advantage heads on the shared hidden layers: Q = V + A - mean(A)
+  noisy: false            # noisy nets (Fortunato et al. 2018): every layer a TorchRL NoisyLinear, its noise
+                          # redrawn after each gradient step; with init: torch_default (NoisyLinear's own)
+  noisy_std: 0.5          # initial noise scale (sigma_0)
 prioritized_replay:       # proportional prioritized replay (rlpipe/prioritized.py); off: uniform draws
   enabled: false
   alpha: 0.6              # P(i) ~ (|TD error| + eps)^alpha

@@ -152,6 +152,10 @@ def check_config(cfg: DictConfig) -> None:
         _need(algo.buffer_size % per_member == 0, "algo.buffer_size", algo.buffer_size,
               f"a multiple of each member's frames per batch ({per_member}) with num_seeds > 1 "
               f"(rlpipe.members.MemberSampler)")
+    if OmegaConf.select(algo, "q_network.noisy"):
+        _need(algo.q_network.init == "torch_default", "algo.q_network.init", algo.q_network.init,
+              "torch_default with algo.q_network.noisy=true (NoisyLinear initialises its own means and scales)")
+        _need(algo.q_network.noisy_std > 0, "algo.q_network.noisy_std", algo.q_network.noisy_std, "> 0")
     if OmegaConf.select(algo, "distributional.enabled"):
         d = algo.distributional
         _need(d.atoms >= 2, "algo.distributional.atoms", d.atoms, "an integer >= 2")

@@ -23,6 +23,9 @@ import torch
 from tensordict.nn import TensorDictModuleBase
 from torch import nn
 from torchrl.data.replay_buffers.samplers import Sampler
+from torchrl.envs import ExplorationType
+from torchrl.envs.utils import exploration_type
+from torchrl.modules import NoisyLinear
 
 
 class StackedLinear(nn.Module):
@@ -53,6 +56,39 @@ class StackedLinear(nn.Module):
         return f"members={k}, in_features={in_features}, out_features={out_features}"
 
 
+class StackedNoisyLinear(nn.Module):
+    """K independent TorchRL `NoisyLinear` layers (factorised Gaussian noise, Fortunato et al.
+    2018): each of weight_mu, weight_sigma, bias_mu, bias_sigma and the noise buffers gets a
+    leading member dim, and `reset_noise` draws every member's own factorised noise at once. Like
+    `NoisyLinear`, the noise is used only under TorchRL's RANDOM exploration type (collection, the
+    loss); evaluation (DETERMINISTIC) uses the means."""
+
+    member_parameters = ("weight_mu", "weight_sigma", "bias_mu", "bias_sigma", "weight_epsilon", "bias_epsilon")
+
+    def __init__(self, layers: list[NoisyLinear]):
+        super().__init__()
+        for name in ("weight_mu", "weight_sigma", "bias_mu", "bias_sigma"):
+            setattr(self, name, nn.Parameter(torch.stack([getattr(layer, name).detach() for layer in layers])))
+        for name in ("weight_epsilon", "bias_epsilon"):
+            self.register_buffer(name, torch.stack([getattr(layer, name) for layer in layers]))
+
+    def reset_noise(self) -> None:
+        k, out_features, in_features = self.weight_mu.shape
+        noise_in, noise_out = (x.sign() * x.abs().sqrt() for x in (torch.randn(k, in_features),
+                                                                     torch.randn(k, out_features)))
+        self.weight_epsilon.copy_(noise_out.unsqueeze(2) * noise_in.unsqueeze(1))
+        self.bias_epsilon.copy_(noise_out)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        weight, bias = self.weight_mu, self.bias_mu
+        if exploration_type() is ExplorationType.RANDOM:
+            weight = weight + self.weight_sigma * self.weight_epsilon
+            bias = bias + self.bias_sigma * self.bias_epsilon
+        members = weight.shape[0]
+        out = torch.baddbmm(bias.unsqueeze(1), x.reshape(members, -1, x.shape[-1]), weight.transpose(1, 2))
+        return out if x.dim() == 3 and x.shape[0] == members else out.reshape(*x.shape[:-1], out.shape[-1])
+
+
 class MemberMajorSequential(nn.Sequential):
     """A stacked `nn.Sequential` (an MLP): its input is viewed as [K, M, in] once and its output
     back once, so the layers inside chain 3-D batched matmuls. (With a view per layer instead,
@@ -72,6 +108,8 @@ def _stack_layers(modules: list[nn.Module]) -> nn.Module:
     first = modules[0]
     if hasattr(type(first), "stack_members"):  # a module with parameters of its own stacks itself
         return type(first).stack_members(modules)
+    if isinstance(first, NoisyLinear):  # before nn.Linear, its base class: its weight is a noisy property
+        return StackedNoisyLinear(modules)
     if isinstance(first, nn.Linear):
         return StackedLinear(modules)
     if isinstance(first, nn.RNNBase):

@@ -22,19 +22,20 @@ def keras_variance_scaling_(linear: nn.Linear, scale: float = 2.0) -> None:
 ACTIVATIONS = {"relu": nn.ReLU, "tanh": nn.Tanh}
 
 
-def trunk(in_features: int, num_cells: list[int], activation=nn.ReLU) -> nn.Sequential:
-    """Hidden layers only: Linear + activation for each width."""
+def trunk(in_features: int, num_cells: list[int], activation=nn.ReLU, linear=nn.Linear) -> nn.Sequential:
+    """Hidden layers only: Linear (or `linear`, e.g. TorchRL's `NoisyLinear`) + activation for each width."""
     layers: list[nn.Module] = []
     for width in num_cells:
-        layers += [nn.Linear(in_features, width), activation()]
+        layers += [linear(in_features, width), activation()]
         in_features = width
     return nn.Sequential(*layers)
 
 
-def mlp(in_features: int, out_features: int, num_cells: list[int], activation=nn.ReLU) -> nn.Sequential:
+def mlp(in_features: int, out_features: int, num_cells: list[int], activation=nn.ReLU,
+        linear=nn.Linear) -> nn.Sequential:
     """Hidden layers and a linear output layer."""
-    body = trunk(in_features, num_cells, activation)
-    return nn.Sequential(*body, nn.Linear(num_cells[-1] if num_cells else in_features, out_features))
+    body = trunk(in_features, num_cells, activation, linear)
+    return nn.Sequential(*body, linear(num_cells[-1] if num_cells else in_features, out_features))
 
 
 class DuelingQNetwork(nn.Module):
@@ -45,13 +46,13 @@ class DuelingQNetwork(nn.Module):
     per atom and they combine atom by atom, as in Rainbow: [..., atoms, actions]."""
 
     def __init__(self, in_features: int, actions: int, num_cells: list[int], activation=nn.ReLU,
-                 atoms: int | None = None):
+                 atoms: int | None = None, linear=nn.Linear):
         super().__init__()
-        self.trunk = trunk(in_features, num_cells, activation)
+        self.trunk = trunk(in_features, num_cells, activation, linear)
         width = num_cells[-1] if num_cells else in_features
         self.atoms, self.actions = atoms, actions
-        self.value = nn.Linear(width, atoms or 1)
-        self.advantage = nn.Linear(width, actions * (atoms or 1))
+        self.value = linear(width, atoms or 1)
+        self.advantage = linear(width, actions * (atoms or 1))
 
     def forward(self, observation):
         features = self.trunk(observation)

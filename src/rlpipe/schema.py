@@ -84,6 +84,8 @@ class QNetworkConfig:
     output_weight_range: float = 0.03
     output_bias: float = -0.2
     dueling: bool = False  # value and advantage heads (rlpipe/networks.py DuelingQNetwork)
+    noisy: bool = False  # every layer a TorchRL NoisyLinear (learned, factorised weight noise)
+    noisy_std: float = 0.5  # NoisyLinear's std_init (Fortunato et al.'s sigma_0)
 
 
 @dataclass

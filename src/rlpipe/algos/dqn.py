@@ -3,11 +3,15 @@ buffer, and a hard target-network update. Configured by `conf/algo/dqn.yaml`."""
 
 from __future__ import annotations
 
+from functools import partial
+
 import torch
 from omegaconf import DictConfig
 from tensordict.nn import TensorDictSequential
 from torchrl.envs import EnvBase
-from torchrl.modules import DistributionalQValueActor, EGreedyModule, QValueActor
+from torch import nn
+from torchrl.envs import ExplorationType
+from torchrl.modules import DistributionalQValueActor, EGreedyModule, NoisyLinear, QValueActor, reset_noise
 from torchrl.objectives import DistributionalDQNLoss, DQNLoss, HardUpdate, SoftUpdate, ValueEstimators
 
 from rlpipe.agent import Agent, ConfigError
@@ -36,11 +40,14 @@ def make_agent(cfg: DictConfig, env: EnvBase, iterations: int, seeds: list[int] 
     dist = cfg.distributional
     atoms = dist.atoms if dist.enabled else None
 
+    noisy = cfg.q_network.noisy
+    linear = partial(NoisyLinear, std_init=cfg.q_network.noisy_std) if noisy else nn.Linear
+
     def q_network():
         if cfg.q_network.dueling:
-            net = DuelingQNetwork(observation_size(env), actions, cells, atoms=atoms)
+            net = DuelingQNetwork(observation_size(env), actions, cells, atoms=atoms, linear=linear)
         else:
-            net = mlp(observation_size(env), actions * (atoms or 1), cells)
+            net = mlp(observation_size(env), actions * (atoms or 1), cells, linear=linear)
             net = DistributionalQNetwork(net, atoms, actions) if atoms else net
         if cfg.q_network.init == "tf_agents":
             init_tf_agents_q_network(net, cfg.q_network.output_weight_range, cfg.q_network.output_bias)
@@ -78,6 +85,8 @@ def make_agent(cfg: DictConfig, env: EnvBase, iterations: int, seeds: list[int] 
     else:
         target_updater = SoftUpdate(loss, tau=cfg.target_update.tau)
 
+    if noisy:  # TorchRL runs losses DETERMINISTIC, where noisy layers use their means: no noise, no scale learned
+        loss.deterministic_sampling_mode = ExplorationType.RANDOM
     loss.to(device)
     collect_policy.to(device)
     optimizer = torch.optim.Adam(loss.parameters(), lr=cfg.lr, fused=True)  # one kernel: ~3x faster step here
@@ -87,14 +96,18 @@ def make_agent(cfg: DictConfig, env: EnvBase, iterations: int, seeds: list[int] 
                                                             iterations * cfg.updates_per_batch))
 
     per = cfg.prioritized_replay
-    sampler = after_update = None
+    sampler = None
     if per.enabled:
         sampler = PrioritizedMemberSampler(members, cfg.buffer_size * members, per.alpha, per.beta, per.eps)
         schedules.append(LinearAnneal(sampler.beta, per.beta, 1.0, iterations * cfg.updates_per_batch))
 
-        def after_update(minibatch):  # DQNLoss writes the squared TD error (priority: |TD error|), C51 its
-            error = minibatch["td_error"]  # cross-entropy (Rainbow's priority)
+    def after_update(minibatch):
+        if per.enabled:  # DQNLoss writes the squared TD error (priority: |TD error|), C51 its cross-entropy
+            error = minibatch["td_error"]  # (Rainbow's priority)
             replay_buffer.update_priority(minibatch["index"], error if atoms else error.sqrt())
+        if noisy:  # new weight noise after every gradient step (Fortunato et al.), for acting and the next loss
+            net.apply(reset_noise)
+
     replay_buffer = transition_replay_buffer(cfg.buffer_size, cfg.batch_size, cfg.updates_per_batch, members,
                                              device, n_steps=cfg.n_steps, gamma=cfg.gamma, sampler=sampler)
 
@@ -108,5 +121,5 @@ def make_agent(cfg: DictConfig, env: EnvBase, iterations: int, seeds: list[int] 
         frames_per_batch=cfg.frames_per_batch * members, updates_per_batch=cfg.updates_per_batch, members=members,
         replay_buffer=replay_buffer, init_random_frames=cfg.init_random_frames * members,
         target_updater=target_updater, schedules=schedules, max_grad_norm=cfg.max_grad_norm, metrics=metrics,
-        postproc=transition_postproc(cfg.n_steps), after_update=after_update,
+        postproc=transition_postproc(cfg.n_steps), after_update=after_update if per.enabled or noisy else None,
     )
