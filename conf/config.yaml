@@ -22,9 +22,9 @@ trainer:               # rlpipe/trainer.py
   eval_every: 1000     # iterations between greedy evaluations
   eval_episodes: 10
   final_eval_episodes: 100
-  final_policy: best_eval  # which weights the final return reports: best_eval (best periodic evaluation), last, or
-                           # validated (the best of the validation_candidates best-evaluated and the last weights,
-                           # re-evaluated on validation_episodes episodes of their own); summary.json holds each
+  final_policy: validated  # which weights the final return reports: validated (the best of the validation_candidates
+                           # best-evaluated weights and the last ones, re-evaluated on validation_episodes episodes
+                           # of their own), best_eval (the best periodic evaluation) or last; summary.json holds each
   validation_candidates: 5
   validation_episodes: 50
   log_every: 200

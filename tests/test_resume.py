@@ -142,7 +142,8 @@ def test_resumed_run_ends_exactly_like_an_uninterrupted_one(tmp_path, overrides)
     rows = [[{k: v for k, v in r.items() if k not in drop} for r in read_metrics(tmp_path / d / "metrics.csv")]
             for d in ("whole", "cut")]
     assert rows[0] == rows[1]
-    for key in ("last_policy_return", "best_eval_policy_return", "best_eval_iteration", "frames", "iterations"):
+    for key in ("last_policy_return", "best_eval_policy_return", "best_eval_iteration", "validated_policy_return",
+                "validated_iteration", "frames", "iterations"):
         assert whole[key] == resumed[key], key
 
 

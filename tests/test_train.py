@@ -44,8 +44,8 @@ def test_end_to_end_run_leaves_every_output(tmp_path):
     assert summary["iterations"] == 300 and summary["wall_time_s"] > 0 and summary["iterations_per_s"] > 0
     assert set(summary["versions"]) >= {"torch", "torchrl", "tensordict", "gymnasium"}
     # Both the last and the best evaluated weights are evaluated on the same final episodes.
-    assert summary["final_policy"] == "best_eval"
-    assert summary["final_return_mean"] == summary["best_eval_policy_return"]["mean"]
+    assert summary["final_policy"] == "validated"
+    assert summary["final_return_mean"] == summary["validated_policy_return"]["mean"]
     assert summary["best_eval_iteration"] in (0, 100, 200, 300)
     assert -200 <= summary["last_policy_return"]["mean"] <= 0
     best = load_checkpoint(run / "best_policy.pt")
@@ -163,12 +163,12 @@ def test_a_nan_loss_stops_the_run_and_keeps_the_last_good_checkpoint(tmp_path, m
 def test_defaults_differ_from_the_tutorial_only_where_documented():
     """`algo=dqn env=mountaincar` trains with the tutorial experiment's values; it steps 4 env copies
     once per iteration instead of one env 4 times (the same 4 frames and 1 gradient step per
-    iteration) and reports the best-evaluated agent (trainer.final_policy, chosen after training)."""
+    iteration) and reports the validated agent (trainer.final_policy, chosen after training)."""
     tutorial = compose_config(["experiment=mountaincar_dqn_tutorial"])
     defaults = compose_config(["algo=dqn", "env=mountaincar"])
     a, b = (flatten(OmegaConf.to_container(c)) for c in (defaults, tutorial))
     assert {k: (a[k], b[k]) for k in a if a[k] != b[k]} == {
-        "env.num_envs": (4, 1), "trainer.final_policy": ("best_eval", "last")}
+        "env.num_envs": (4, 1), "trainer.final_policy": ("validated", "last")}
     for cfg in (defaults, tutorial):
         assert (cfg.algo.frames_per_batch, cfg.algo.updates_per_batch, cfg.trainer.iterations) == (4, 1, 150_000)
 

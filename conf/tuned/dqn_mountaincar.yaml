@@ -5,7 +5,7 @@
 # tutorial"). Two differences: each iteration's 4 frames are one step of 4 env copies (env.num_envs: 4
 # from conf/env/mountaincar.yaml) instead of 4 steps of one env, the same frames and updates per
 # iteration in a quarter of the TorchRL calls (1.4-1.8x the updates/s here, and 6 of 6 seeds at -110
-# or better against the one-env layout's 3 of 4); and `trainer.final_policy` (config.yaml: best_eval)
+# or better against the one-env layout's 3 of 4); and `trainer.final_policy` (config.yaml: validated)
 # picks the agent after training.
 algo:
   gamma: 1.0

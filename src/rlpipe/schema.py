@@ -21,7 +21,7 @@ class TrainerConfig:
     eval_every: int = 1000
     eval_episodes: int = 10
     final_eval_episodes: int = 100
-    final_policy: str = "best_eval"
+    final_policy: str = "validated"
     validation_candidates: int = 5
     validation_episodes: int = 50
     log_every: int = 200
