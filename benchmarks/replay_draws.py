@@ -31,7 +31,8 @@ def filled_buffer(capacity: int, members: int, prioritized: bool):
         rb.extend(TensorDict({
             "observation": torch.randn(n, 2), "action": torch.randint(0, 3, (n,)),
             "next": {"observation": torch.randn(n, 2), "reward": -torch.ones(n, 1),
-                     "terminated": torch.zeros(n, 1, dtype=torch.bool), "truncated": torch.zeros(n, 1, dtype=torch.bool),
+                     "terminated": torch.zeros(n, 1, dtype=torch.bool),
+                     "truncated": torch.zeros(n, 1, dtype=torch.bool),
                      "done": torch.zeros(n, 1, dtype=torch.bool)}}, [n]))
     return rb
 

@@ -1,6 +1,7 @@
 """Ship a benchmark run's agent as a pretrained agent (`python src/evaluate.py pretrained=NAME`).
 
-Copies the run's best-evaluated policy and its resolved config into src/rlpipe/pretrained/NAME/,
+Copies the run's reported policy (validated_policy.pt where the run has one, else the
+best-evaluated best_policy.pt) and its resolved config into src/rlpipe/pretrained/NAME/,
 with the run's summary beside them, evaluates the shipped agent on 100 episodes (eval.json), and
 writes a small preview GIF of one episode to docs/media/NAME.gif for the README.
 
@@ -33,7 +34,8 @@ def main() -> None:
     args = parser.parse_args()
     dest = PRETRAINED_DIR / args.name
     dest.mkdir(parents=True, exist_ok=True)
-    shutil.copyfile(args.run / "best_policy.pt", dest / "policy.pt")
+    validated = args.run / "validated_policy.pt"
+    shutil.copyfile(validated if validated.is_file() else args.run / "best_policy.pt", dest / "policy.pt")
     shutil.copyfile(args.run / "summary.json", dest / "training_summary.json")
     cfg = OmegaConf.load(args.run / "config.yaml")
     if "success" not in cfg.env:  # runs from before env.success existed: the env group's value

@@ -16,7 +16,8 @@ CONF = ROOT / "conf"
 # Small, fast settings for runs inside tests: no compile, few iterations, little evaluation.
 SMALL = [
     "trainer.iterations=300", "trainer.eval_every=100", "trainer.log_every=50", "trainer.checkpoint_every=200",
-    "trainer.eval_episodes=2", "trainer.final_eval_episodes=3", "trainer.validation_episodes=3", "trainer.compile=false",
+    "trainer.eval_episodes=2", "trainer.final_eval_episodes=3", "trainer.validation_episodes=3",
+    "trainer.compile=false",
     "trainer.progress_bar=false", "algo.init_random_frames=200", "algo.buffer_size=5000",
 ]
 

@@ -69,9 +69,11 @@ def test_tutorial_experiment_is_the_tutorial_as_it_ran():
     ("algo=a2c algo.entropy_coef=-0.1", "algo.entropy_coef"),
     ("algo=a2c collector.num_workers=0", "collector.num_workers"),
     ("algo.n_steps=0", "algo.n_steps"),
-    ("algo.double_dqn=true algo.distributional.enabled=true algo.distributional.atoms=1", "algo.distributional.atoms"),
+    ("algo.double_dqn=true algo.distributional.enabled=true algo.distributional.atoms=1",
+     "algo.distributional.atoms"),
     ("algo.distributional.enabled=true algo.double_dqn=false", "algo.double_dqn"),
-    ("algo.q_network.noisy=true", "algo.q_network.init"),  # the tutorial's init: not for noisy layers ("env.reward_shaping.form=potental", "env.reward_shaping.form"),
+    ("algo.q_network.noisy=true", "algo.q_network.init"),  # the tutorial's init: not for noisy layers
+    ("env.reward_shaping.form=potental", "env.reward_shaping.form"),
 ])
 def test_invalid_values_name_the_key(override, key):
     *context, override = override.split(" ")  # the value under test comes last, after its context

@@ -87,7 +87,7 @@ def test_a_dqn_step_writes_each_drawn_rows_abs_td_error_back_as_its_priority():
     # a row drawn twice holds one of its (equal) values
     torch.testing.assert_close(got, (delta + 1e-6).pow(0.5), rtol=1e-6, atol=1e-9)
     changed = (sampler.trees.nodes != before)[:, sampler.trees.size:]
-    assert changed.sum() == len(set(zip(member.tolist(), slot.tolist())))  # only the drawn rows changed
+    assert changed.sum() == len(set(zip(member.tolist(), slot.tolist(), strict=True)))  # only the drawn rows changed
     for _ in range(100 * cfg.algo.updates_per_batch):  # the run's gradient steps: beta reaches 1
         for schedule in agent.schedules:
             schedule.step()

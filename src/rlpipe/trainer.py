@@ -537,7 +537,8 @@ def validate(run: Run, last_policies: list[dict], mean_returns: Callable[[], tor
     small. Returns every member's candidates with their validation mean."""
     options = [[*m.candidates, {"eval_return_mean": run.eval_mean[k].item(), "iteration": run.iteration,
                                 "policy": last_policies[k], "last": True}] for k, m in enumerate(run.members)]
-    for j in range(max(len(o) for o in options)):  # candidate j of every member at once; a member with fewer repeats its last
+    # Candidate j of every member at once; a member with fewer candidates repeats its last.
+    for j in range(max(len(o) for o in options)):
         load([o[min(j, len(o) - 1)]["policy"] for o in options])
         means = mean_returns().tolist()
         for k, o in enumerate(options):

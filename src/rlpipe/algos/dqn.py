@@ -8,9 +8,8 @@ from functools import partial
 import torch
 from omegaconf import DictConfig
 from tensordict.nn import TensorDictSequential
-from torchrl.envs import EnvBase
 from torch import nn
-from torchrl.envs import ExplorationType
+from torchrl.envs import EnvBase, ExplorationType
 from torchrl.modules import DistributionalQValueActor, EGreedyModule, NoisyLinear, QValueActor, reset_noise
 from torchrl.objectives import DistributionalDQNLoss, DQNLoss, HardUpdate, SoftUpdate, ValueEstimators
 
