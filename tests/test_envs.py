@@ -3,6 +3,7 @@ env there; the torch backend's training runs equal the Gymnasium backend's, test
 
 from __future__ import annotations
 
+import pytest
 import torch
 from torchrl.modules import RandomPolicy
 
@@ -32,23 +33,26 @@ def test_shaping_formula_on_train_env_only():
     assert (shaped["next", "reward"] > -1).all()
 
 
-def test_potential_based_shaping_adds_gamma_phi_next_minus_phi_and_nothing_at_a_terminal_state():
-    """F = gamma * Phi(s') - Phi(s), Phi(terminal) = 0: over a whole episode the shaping sums to
-    -Phi(s0) plus, for a time-limit end, gamma^T Phi(s_T), whatever the policy does."""
+@pytest.mark.parametrize("normalized", [False, True])
+def test_potential_based_shaping_adds_gamma_phi_next_minus_phi_and_nothing_at_a_terminal_state(normalized):
+    """F = gamma * Phi(s') - Phi(s), Phi(terminal) = 0, both from the raw observations (also when the
+    policy sees normalised ones): over a whole episode the shaping sums to -Phi(s0) plus, for a
+    time-limit end, gamma^T Phi(s_T), whatever the policy does."""
     from tensordict import TensorDict
 
     from rlpipe.envs import MountainCarShaping
 
-    cfg = compose_config(["env=mountaincar", "env.num_envs=1", "env.normalize_observations=false", GYM,
+    cfg = compose_config(["env=mountaincar", "env.num_envs=1", f"env.normalize_observations={normalized}", GYM,
                           "env.reward_shaping.form=potential", "algo.gamma=0.9"])
     assert cfg.env.reward_shaping.gamma == 0.9  # the algorithm's discount
-    train, plain = make_env(cfg.env, train=True, seed=3), make_env(cfg.env, train=False, seed=3)
+    raw_cfg = compose_config(["env=mountaincar", "env.num_envs=1", "env.normalize_observations=false", GYM])
+    train, plain = make_env(cfg.env, train=True, seed=3), make_env(raw_cfg.env, train=False, seed=3)
     torch.manual_seed(0)
     shaped = _rollout(train, 250)  # a time-limit end at step 200, then a new episode
     torch.manual_seed(0)
     unshaped = _rollout(plain, 250)
     phi = lambda obs: 0.1 * (obs[:, :1] + 1.2) + 0.1 * obs[:, 1:].abs()  # noqa: E731
-    expected = -1 + 0.9 * phi(shaped["next", "observation"]) - phi(shaped["observation"])
+    expected = -1 + 0.9 * phi(unshaped["next", "observation"]) - phi(unshaped["observation"])
     torch.testing.assert_close(shaped["next", "reward"], expected)
     torch.testing.assert_close(unshaped["next", "reward"], torch.full_like(expected, -1.0))
     # A terminal step (the flag reached) gets -Phi(s) only.
@@ -56,7 +60,7 @@ def test_potential_based_shaping_adds_gamma_phi_next_minus_phi_and_nothing_at_a_
     obs, goal = torch.tensor([[0.4, 0.02]]), torch.tensor([[0.52, 0.03]])
     step = TensorDict({"observation": goal, "reward": torch.full((1, 1), -1.0),
                        "terminated": torch.ones(1, 1, dtype=torch.bool)}, [1])
-    out = shaping._step(TensorDict({"observation": obs}, [1]), step)
+    out = shaping._step(TensorDict({"observation": obs, shaping.POTENTIAL: phi(obs)}, [1]), step)
     torch.testing.assert_close(out["reward"], -1 - phi(obs))
 
 

@@ -10,6 +10,7 @@ import torch
 from hydra.utils import instantiate
 from omegaconf import DictConfig
 from tensordict import TensorDictBase
+from torchrl.data import Unbounded
 from torchrl.envs import (
     Compose,
     DeviceCastTransform,
@@ -40,6 +41,8 @@ class MountainCarShaping(Transform):
     scaling and clipping but no observation-dependent shaping, hence this class.
     """
 
+    POTENTIAL = "shaping_potential"  # Phi of the raw observation, carried to the next step as an observation
+
     def __init__(self, position_coef: float = 0.1, position_offset: float = 1.2, velocity_coef: float = 0.1,
                  form: str = "bonus", gamma: float = 1.0):
         super().__init__(in_keys=["observation", "reward"], out_keys=["reward"])
@@ -59,10 +62,24 @@ class MountainCarShaping(Transform):
         if self.form == "bonus":
             shaping = after
         else:
+            # Phi(s) from the last step's raw observation: the root observation here has been through
+            # the later transforms (e.g. normalisation) already.
             terminated = next_tensordict.get("terminated").to(after.dtype).reshape(after.shape)
-            shaping = self.gamma * (1.0 - terminated) * after - self.potential(tensordict.get("observation"))
+            shaping = self.gamma * (1.0 - terminated) * after - tensordict.get(self.POTENTIAL)
+            next_tensordict.set(self.POTENTIAL, after)
         next_tensordict.set("reward", next_tensordict.get("reward") + shaping)
         return next_tensordict
+
+    def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase) -> TensorDictBase:
+        if self.form == "potential":
+            tensordict_reset.set(self.POTENTIAL, self.potential(tensordict_reset.get("observation")))
+        return tensordict_reset
+
+    def transform_observation_spec(self, observation_spec):
+        if self.form == "potential":
+            obs = observation_spec["observation"]
+            observation_spec[self.POTENTIAL] = Unbounded(shape=(*obs.shape[:-1], 1), dtype=obs.dtype, device=obs.device)
+        return observation_spec
 
 
 class TruncationAsTermination(Transform):
