@@ -86,7 +86,7 @@ class PrioritizedMemberSampler(Sampler):
 
     def _set(self, index: torch.Tensor, priority: torch.Tensor) -> None:
         """Priorities (not yet raised to alpha) of storage rows `index`, grouped by member."""
-        member, slot = self._member_and_slot(index.reshape(-1).long())
+        member, slot = self._member_and_slot(index.reshape(-1).long().cpu())  # the trees live on the CPU
         order = torch.argsort(member, stable=True)  # every write and every draw holds each member's rows equally
         slot, priority = slot[order].reshape(self.members, -1), priority.reshape(-1)[order].reshape(self.members, -1)
         self.max_priority = torch.maximum(self.max_priority, priority.amax(1))
@@ -99,7 +99,7 @@ class PrioritizedMemberSampler(Sampler):
                 raise ConfigError(f"the replay buffer's size per member ({self.capacity // self.members}) must be a "
                                   f"multiple of each member's frames per batch ({rows}) with several seeds")
             self.rows = rows
-        member, _ = self._member_and_slot(index.reshape(-1))
+        member, _ = self._member_and_slot(index.reshape(-1).cpu())
         self._set(index, self.max_priority[member])
 
     def add(self, index: int) -> None:
@@ -119,7 +119,7 @@ class PrioritizedMemberSampler(Sampler):
         return self._index(slot), {"priority_weight": weight.to(torch.float32).reshape(-1)}
 
     def update_priority(self, index: torch.Tensor, priority: torch.Tensor, *, storage=None) -> None:
-        self._set(index, priority.detach().abs().to(torch.float64).reshape(-1) + self.eps)
+        self._set(index, priority.detach().abs().to("cpu", torch.float64).reshape(-1) + self.eps)
 
     def _empty(self) -> None:
         self.trees.nodes.zero_()
