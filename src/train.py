@@ -10,10 +10,11 @@ from pathlib import Path
 
 import hydra
 from hydra.core.hydra_config import HydraConfig
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import DictConfig
 
 from rlpipe import quiet_third_party
 from rlpipe.agent import CollectorFailed, ConfigError, TrainingDiverged, TrainingInterrupted
+from rlpipe.config import saved_config
 from rlpipe.run_outputs import RUN_LOG, attach_run_log
 from rlpipe.trainer import train
 
@@ -30,7 +31,7 @@ def run_config(cfg: DictConfig) -> tuple[DictConfig, Path, bool]:
     ignored = [o for o in HydraConfig.get().overrides.task if not o.startswith("resume=")]
     if ignored:
         print(f"resuming with the run's saved config; ignoring {' '.join(ignored)}", file=sys.stderr)
-    return OmegaConf.load(run_dir / "config.yaml"), run_dir, True
+    return saved_config(run_dir / "config.yaml"), run_dir, True
 
 
 def say(message: str, error: bool = False) -> None:

@@ -75,6 +75,30 @@ def test_killed_run_resumes_to_the_end(tmp_path):
     assert not list(run.glob("**/*.tmp"))
 
 
+def test_a_run_saved_before_newer_keys_existed_resumes_with_their_old_behaviour(tmp_path):
+    """A run directory from an older build has no algo.n_steps, algo.distributional, ... in its
+    config.yaml: resuming it (and loading its agent) fills them with the schema's defaults."""
+    from omegaconf import OmegaConf
+
+    from rlpipe.saved_agents import load_agent
+    from rlpipe.trainer import train
+
+    cfg = compose_config([*SMALL, "trainer.iterations=200", "trainer.checkpoint_every=100"])
+    run = tmp_path / "run"
+    train(cfg, run)
+    saved = OmegaConf.to_container(OmegaConf.load(run / "config.yaml"))
+    for key in ("n_steps", "distributional", "prioritized_replay"):
+        del saved["algo"][key]
+    del saved["algo"]["q_network"]["noisy"], saved["trainer"]["validation_episodes"]
+    saved["trainer"]["iterations"] = 300
+    (run / "config.yaml").write_text(OmegaConf.to_yaml(saved))
+    result = run_train(["resume=" + str(run)], cwd=tmp_path)
+    assert result.returncode == 0, result.stderr[-3000:]
+    assert json.loads((run / "summary.json").read_text())["iterations"] == 300
+    agent = load_agent(run=str(run), checkpoint="best")
+    assert agent.cfg.algo.n_steps == 1 and not agent.cfg.algo.q_network.noisy
+
+
 def test_checkpoint_restores_every_part_of_the_training_state(tmp_path):
     from rlpipe.algos.dqn import make_agent
     from rlpipe.envs import make_env

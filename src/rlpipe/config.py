@@ -11,7 +11,19 @@ import math
 from omegaconf import DictConfig, OmegaConf
 
 from rlpipe.agent import ConfigError
-from rlpipe.schema import ALGO_SCHEMAS, Config, EnvConfig, unknown_key
+from rlpipe.schema import ALGO_SCHEMAS, Config, EnvConfig, TrainerConfig, unknown_key
+
+
+def saved_config(path) -> DictConfig:
+    """A run's saved config.yaml (to resume it, or to load its agent), with the algo and trainer keys
+    added to the schema since it was written set to their defaults: each new key's default is what
+    the code did before the key existed (e.g. algo.n_steps=1), so an older run loads as it trained."""
+    cfg = OmegaConf.load(path)
+    schema = ALGO_SCHEMAS.get(OmegaConf.select(cfg, "algo.name"))
+    defaults = {"trainer": OmegaConf.to_container(OmegaConf.structured(TrainerConfig))}
+    if schema is not None:
+        defaults["algo"] = OmegaConf.to_container(OmegaConf.structured(schema))
+    return OmegaConf.merge(defaults, cfg)
 
 
 def _need(ok: bool, key: str, value, allowed: str) -> None:

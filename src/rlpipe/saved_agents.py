@@ -12,9 +12,10 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from hydra.utils import get_method
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import DictConfig
 
 from rlpipe.agent import Agent
+from rlpipe.config import saved_config
 from rlpipe.envs import make_env
 from rlpipe.run_outputs import last_checkpoint, load_checkpoint
 
@@ -110,7 +111,7 @@ def initial_policy(source: str, algo: str) -> dict:
 
 def load_agent(run: str | None = None, pretrained: str | None = None, checkpoint: str = "latest") -> SavedAgent:
     config_dir, path = resolve(run, pretrained, checkpoint)
-    cfg = OmegaConf.load(config_dir / "config.yaml")
+    cfg = saved_config(config_dir / "config.yaml")
     state = read_checkpoint(path)
     if (state["algo"], state["env"]) != (cfg.algo.name, cfg.env.name):
         raise AgentLoadError(f"{path} holds an algo={state['algo']} agent for {state['env']}, but {config_dir} "
