@@ -1,0 +1,27 @@
+#!/usr/bin/env bash
+# Learning benchmark for MountainCar DQN in 120k env steps (issue 14; README "MountainCar in 120k env
+# steps" and "Reward shaping"): each row one process with all its members, JOBS rows at a time.
+#   bash benchmarks/learning_dqn_120k.sh [OUT_DIR] [row ...]
+# rows: recipe (seeds 0-4), fresh (seeds 100-104), one_step, potential, no_shaping, rainbow (seeds 0-2),
+#       defaults_potential, defaults_no_shaping (the defaults' 600k frames, seeds 0-2)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+out=${1:-outputs/benchmarks/dqn_120k}
+shift || true
+rows=("$@")
+[ ${#rows[@]} -gt 0 ] || rows=(recipe fresh one_step potential no_shaping rainbow)
+declare -A args=(
+  [recipe]="experiment=mountaincar_dqn_120k num_seeds=5"
+  [fresh]="experiment=mountaincar_dqn_120k num_seeds=5 seed=100"
+  [one_step]="experiment=mountaincar_dqn_120k num_seeds=5 algo.n_steps=1"
+  [potential]="experiment=mountaincar_dqn_120k num_seeds=3 env.reward_shaping.form=potential"
+  [no_shaping]="experiment=mountaincar_dqn_120k num_seeds=3 env.reward_shaping=null"
+  [rainbow]="experiment=mountaincar_rainbow num_seeds=3"
+  [defaults_potential]="algo=dqn env=mountaincar num_seeds=3 env.reward_shaping.form=potential"
+  [defaults_no_shaping]="algo=dqn env=mountaincar num_seeds=3 env.reward_shaping=null"
+)
+mkdir -p "$out"
+for row in "${rows[@]}"; do echo "$row ${args[$row]}"; done | xargs -P "${JOBS:-2}" -L 1 sh -c \
+  'row=$0; python src/train.py "$@" trainer.progress_bar=false hydra.run.dir='"$out"'/$row \
+     > '"$out"'/$row.log 2>&1 && echo "$row done" || echo "$row FAILED"'
+for row in "${rows[@]}"; do python src/report.py "$out/$row" > /dev/null && tail -n 1 "$out/$row/report.md"; done
