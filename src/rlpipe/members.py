@@ -28,6 +28,16 @@ from torchrl.envs.utils import exploration_type
 from torchrl.modules import NoisyLinear
 
 
+def member_affine(x: torch.Tensor, weight: torch.Tensor, bias: torch.Tensor) -> torch.Tensor:
+    """K affine maps at once (`weight` [K, out, in], `bias` [K, out]) on member-major input: [K, M, in]
+    as it is, any other [K * M, ..., in] viewed as [K, -1, in] and back. One `baddbmm`."""
+    members = weight.shape[0]
+    if x.dim() == 3 and x.shape[0] == members:
+        return torch.baddbmm(bias.unsqueeze(1), x, weight.transpose(1, 2))
+    out = torch.baddbmm(bias.unsqueeze(1), x.reshape(members, -1, x.shape[-1]), weight.transpose(1, 2))
+    return out.reshape(*x.shape[:-1], out.shape[-1])
+
+
 class StackedLinear(nn.Module):
     """K independent `nn.Linear` layers: `weight` [K, out, in], `bias` [K, out], so member k's slice
     is exactly an `nn.Linear`'s parameters (its state dict loads into the solo network).
@@ -45,11 +55,7 @@ class StackedLinear(nn.Module):
         self.bias = nn.Parameter(torch.stack([layer.bias.detach() for layer in linears]))
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        members = self.weight.shape[0]
-        if x.dim() == 3 and x.shape[0] == members:
-            return torch.baddbmm(self.bias.unsqueeze(1), x, self.weight.transpose(1, 2))
-        out = torch.baddbmm(self.bias.unsqueeze(1), x.reshape(members, -1, x.shape[-1]), self.weight.transpose(1, 2))
-        return out.reshape(*x.shape[:-1], out.shape[-1])
+        return member_affine(x, self.weight, self.bias)
 
     def extra_repr(self) -> str:
         k, out_features, in_features = self.weight.shape
@@ -84,9 +90,7 @@ class StackedNoisyLinear(nn.Module):
         if exploration_type() is ExplorationType.RANDOM:
             weight = weight + self.weight_sigma * self.weight_epsilon
             bias = bias + self.bias_sigma * self.bias_epsilon
-        members = weight.shape[0]
-        out = torch.baddbmm(bias.unsqueeze(1), x.reshape(members, -1, x.shape[-1]), weight.transpose(1, 2))
-        return out if x.dim() == 3 and x.shape[0] == members else out.reshape(*x.shape[:-1], out.shape[-1])
+        return member_affine(x, weight, bias)
 
 
 class MemberMajorSequential(nn.Sequential):

@@ -38,7 +38,6 @@ class NStepTransitions(Transform):
 
     def __init__(self, n_steps: int, gamma: float):
         super().__init__()
-        self.n_steps = n_steps
         self.multi_step = MultiStep(gamma, n_steps)
         self._window: TensorDictBase | None = None
 
@@ -49,7 +48,7 @@ class NStepTransitions(Transform):
         for key in END_KEYS:
             batch["next", f"window_{key}"] = batch["next", key]
         steps = batch.shape[-1]
-        held = -(-self.n_steps // steps) * steps  # whole batches: every write has `steps` per copy
+        held = -(-self.multi_step.n_steps // steps) * steps  # whole batches: every write has `steps` per copy
         steps_so_far = batch if self._window is None else torch.cat([self._window, batch], -1)
         self._window = steps_so_far[..., -held:].copy()
         if steps_so_far.shape[-1] <= held:  # the first batches only fill the window

@@ -164,10 +164,14 @@ class Member:
     dir: Path
     metrics: MetricsLog | None = None
     logger: Any = None
-    best: dict = field(default_factory=lambda: {"eval_return_mean": -float("inf"), "iteration": None,
-                                                "policy": None})
-    # `trainer.final_policy=validated`: the best few evaluations' weights, best first (same keys as `best`).
+    # The best evaluations' weights, best first: trainer.validation_candidates of them for
+    # `final_policy=validated`, else the best alone. Each {"eval_return_mean", "iteration", "policy"}.
     candidates: list[dict] = field(default_factory=list)
+
+    @property
+    def best(self) -> dict:
+        return self.candidates[0] if self.candidates else {"eval_return_mean": -float("inf"), "iteration": None,
+                                                           "policy": None}
 
 
 @dataclass
@@ -204,23 +208,19 @@ class Run:
         return [m.seed for m in self.members]
 
     def evaluate(self) -> None:
-        """The periodic greedy evaluation of every member; keeps each member's best weights."""
+        """The periodic greedy evaluation of every member; keeps each member's best weights (its candidates)."""
         returns = episode_returns(self.eval_env, self.agent.policy, self.cfg.env.max_episode_steps)
         returns = returns.reshape(len(self.members), -1)
         self.eval_mean, self.eval_std = returns.mean(1), returns.std(1)
         RUN_LOG.info(f"iteration {self.iteration}: eval return " + ", ".join(
             f"{m:.1f}" for m in self.eval_mean.tolist()) + (f" (seeds {self.seeds})" if len(self.members) > 1 else ""))
-        keep = self.t.validation_candidates if self.t.final_policy == "validated" else 0
+        keep = self.t.validation_candidates if self.t.final_policy == "validated" else 1
         for k, member in enumerate(self.members):
             mean = self.eval_mean[k].item()
-            policy = None
-            if mean > member.best["eval_return_mean"]:  # a state dict copy: small
-                policy = member_state_dict(self.agent.policy, k)
-                member.best.update(eval_return_mean=mean, iteration=self.iteration, policy=policy)
-            if keep and (len(member.candidates) < keep or mean > member.candidates[-1]["eval_return_mean"]):
-                policy = policy if policy is not None else member_state_dict(self.agent.policy, k)
-                member.candidates.append({"eval_return_mean": mean, "iteration": self.iteration, "policy": policy})
-                # stable: of equal evaluations the earlier stays ahead, as `best` keeps the first maximum
+            if len(member.candidates) < keep or mean > member.candidates[-1]["eval_return_mean"]:
+                member.candidates.append({"eval_return_mean": mean, "iteration": self.iteration,
+                                          "policy": member_state_dict(self.agent.policy, k)})  # a small copy
+                # stable: of equal evaluations the earlier stays ahead (the first maximum is the best)
                 member.candidates = sorted(member.candidates, key=lambda c: -c["eval_return_mean"])[:keep]
         if self.on_evaluate is not None and self.on_evaluate(self.iteration, self.eval_mean.tolist()):
             self.stopped_by = "on_evaluate"
@@ -230,8 +230,7 @@ class Run:
         cfg = self.cfg
         state = {"agent": self.agent.state_dict(), "iteration": self.iteration, "frames": self.frames,
                  "algo": cfg.algo.name, "env": cfg.env.name, "config": OmegaConf.to_container(cfg, resolve=True),
-                 "member_seeds": self.seeds, "rng": rng_state(), "best": [m.best for m in self.members],
-                 "candidates": [m.candidates for m in self.members],
+                 "member_seeds": self.seeds, "rng": rng_state(), "candidates": [m.candidates for m in self.members],
                  "last_eval": [self.eval_mean.tolist(), self.eval_std.tolist()],
                  "random_return": self.random_return, "wall_time_s": time.perf_counter() - self.start,
                  "envs": env_state.collector_snapshot(self.collector, self.eval_env)}  # None: not restorable
@@ -359,10 +358,11 @@ def setup(cfg: DictConfig, run_dir: Path, resume: bool, member_seeds: list[int] 
     else:
         run.random_return = resumed["random_return"]
         run.eval_mean, run.eval_std = (torch.tensor(x) for x in resumed["last_eval"])
-        for m, best, candidates in zip(members, resumed["best"], resumed.get("candidates", [[]] * len(members)),
+        # Checkpoints written before the candidates list held each member's best alone ("best").
+        n = len(members)
+        for m, candidates, best in zip(members, resumed.get("candidates", [[]] * n), resumed.get("best", [None] * n),
                                        strict=True):
-            m.best.update(best)
-            m.candidates = candidates
+            m.candidates = candidates or ([best] if best is not None and best["policy"] is not None else [])
         run.start = time.perf_counter() - resumed["wall_time_s"]
         run.iteration, run.frames = resumed["iteration"], resumed["frames"]
         if resumed.get("envs") is not None:  # classic-control envs continue their episodes exactly
@@ -469,11 +469,11 @@ def loop(run: Run) -> None:
             run.iteration += 1
             for minibatch in agent.minibatches(batch):  # replay draws, the fresh batch, or PPO's epochs
                 loss = run.update(minibatch)
-                if agent.after_update is not None:
-                    agent.after_update(minibatch)
                 if not torch.isfinite(loss).all():  # stop before a poisoned step reaches a checkpoint
                     values = loss.item() if agent.members == 1 else loss.tolist()
                     diverged(run, f"the loss is {values}", (~torch.isfinite(loss)).nonzero()[0].item())
+                if agent.after_update is not None:  # e.g. new priorities: never from a non-finite step
+                    agent.after_update(minibatch)
                 if agent.target_updater is not None:
                     agent.target_updater.step()
                 for schedule in agent.schedules:
