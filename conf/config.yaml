@@ -14,8 +14,9 @@ seed: 0
 num_seeds: 1           # K independent agents in one process, seeds seed .. seed+K-1 (outputs in seed_<s>/)
 device: cpu            # networks, loss, replay storage, torch-native envs (Gymnasium envs stay on the CPU)
 resume: null           # a run directory: continue it from its latest checkpoint (with its own config)
-init_from: null        # a fresh run whose policy starts from a trained one's: a shipped agent's name (pretrained/)
+init_from: null        # a fresh run that starts from a trained one's weights: a shipped agent's name (pretrained/)
                        # or a (member) run directory's best_policy.pt; e.g. another env variant's agent
+init_from_parts: all   # all: every network it trained (critics, Q-networks too) | policy: its policy alone
 
 trainer:               # rlpipe/trainer.py
   iterations: 150000   # each: one collector batch (algo.frames_per_batch) + algo.updates_per_batch updates

@@ -68,7 +68,7 @@ def test_tutorial_experiment_is_the_tutorial_as_it_ran():
     ("algo=a2c algo.actor.network=transformer", "algo.actor.network"),
     ("algo=a2c algo.entropy_coef=-0.1", "algo.entropy_coef"),
     ("algo=a2c collector.num_workers=0", "collector.num_workers"),
-    ("algo.n_steps=0", "algo.n_steps"),
+    ("algo.n_steps=0", "algo.n_steps"), ("init_from_parts=critic", "init_from_parts"),
     ("algo.double_dqn=true algo.distributional.enabled=true algo.distributional.atoms=1",
      "algo.distributional.atoms"),
     ("algo.distributional.enabled=true algo.double_dqn=false", "algo.double_dqn"),

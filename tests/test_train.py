@@ -290,3 +290,59 @@ def test_init_from_refuses_another_algorithm_or_network_in_one_line(tmp_path, so
     cfg = compose_config([*SMALL, "env=cartpole", *GENERIC_DQN, f"init_from={source}"])
     with pytest.raises(ConfigError, match=message):
         train(cfg, tmp_path / "run")
+
+
+A2C_TINY = ["algo=a2c", "env=cartpole", "env.num_envs=2", "trainer.iterations=40", "trainer.eval_every=10",
+            "trainer.log_every=10", "trainer.checkpoint_every=40", "trainer.eval_episodes=2",
+            "trainer.final_eval_episodes=2", "trainer.validation_episodes=2", "trainer.compile=false",
+            "trainer.progress_bar=false"]
+
+
+@pytest.mark.parametrize("parts", ["all", "policy"])
+def test_init_from_transfers_the_critic_with_the_policy_unless_told_policy_alone(tmp_path, parts):
+    """A run's chosen weights carry every network it trained (best_policy.pt's "networks"); init_from
+    loads the critic too into every member (from one member of a 2-seed run), or with
+    init_from_parts=policy the policy alone, the critic starting fresh."""
+    from rlpipe.members import member_state_dict
+    from rlpipe.trainer import setup
+
+    train(compose_config([*A2C_TINY, "num_seeds=2"]), tmp_path / "source")
+    saved = load_checkpoint(tmp_path / "source" / "seed_1" / "validated_policy.pt")
+    critic = {k: v for k, v in saved["networks"].items() if k.startswith("critic_network_params")}
+    assert critic and saved["networks"].keys() >= {f"actor_network_params.{k}" for k in saved["policy"]}
+    cfg = compose_config([*A2C_TINY, "num_seeds=2", "seed=7", f"init_from={tmp_path / 'source' / 'seed_1'}",
+                          f"init_from_parts={parts}"])
+    run = setup(cfg, tmp_path / "run", resume=False, member_seeds=None)
+    for k in range(2):
+        for key, value in member_state_dict(run.agent.policy, k).items():
+            torch.testing.assert_close(value, saved["policy"][key])
+        here = run.agent.member_networks(k)
+        same = [torch.equal(here[key], value) for key, value in critic.items()]
+        assert all(same) if parts == "all" else not any(same)
+
+
+def test_member_networks_are_each_members_own_and_load_back_into_another_member():
+    """SAC's Q-ensemble leads with its 2 networks, then the members: a member's networks are shaped as
+    the recipe trained alone, and member 1's written into member 0 leave member 1 untouched."""
+    from hydra.utils import get_method
+
+    from rlpipe.envs import make_env
+
+    cfg = compose_config(["algo=sac", "env=pendulum"])
+    env = make_env(cfg.env, train=True, seed=0)
+    build = get_method(cfg.algo.builder)
+    solo, pair = build(cfg.algo, env, iterations=1), build(cfg.algo, env, iterations=1, seeds=[0, 1])
+    first, second = pair.member_networks(0), pair.member_networks(1)
+    assert {k: v.squeeze().shape for k, v in first.items()} == {
+        k: v.squeeze().shape for k, v in solo.member_networks(0).items()}
+    solo.load_member_networks(0, second)  # a member's networks start a one-seed run
+    for key, value in solo.member_networks(0).items():
+        torch.testing.assert_close(value.squeeze(), second[key].squeeze())
+    assert not all(torch.equal(first[k], second[k]) for k in first)
+    pair.load_member_networks(0, second)
+    for key, value in pair.member_networks(0).items():
+        torch.testing.assert_close(value, second[key])
+        torch.testing.assert_close(pair.member_networks(1)[key], second[key])
+    with pytest.raises(ValueError, match="is \\[2, 1, 256\\] there"):
+        solo.load_member_networks(0, {**solo.member_networks(0), next(iter(first)): torch.zeros(2, 1, 256)})
+    env.close()

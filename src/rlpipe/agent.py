@@ -96,6 +96,26 @@ class Agent:
     def _fresh_batch(self, batch: TensorDictBase) -> list[TensorDictBase]:
         return [batch] * self.updates_per_batch
 
+    def member_networks(self, k: int) -> dict[str, torch.Tensor]:
+        """Member k's trained networks, every parameter the loss trains (policy, critics, Q-networks),
+        as the same recipe trained alone holds them (up to unit dims): what a shipped agent carries so that `init_from`
+        can transfer its critic too (copies on the CPU)."""
+        return {name: (p if self.members == 1 else p.select(self.member_dim(name), k)).detach().cpu().clone()
+                for name, p in self.loss.named_parameters()}
+
+    def load_member_networks(self, k: int, state: dict[str, torch.Tensor]) -> None:
+        """Writes `member_networks`' form into member k (a ValueError names what does not fit)."""
+        params = dict(self.loss.named_parameters())
+        if state.keys() != params.keys():
+            raise ValueError(f"other networks than this run's ({sorted(state.keys() ^ params.keys())[:3]} in one only)")
+        with torch.no_grad():
+            for name, p in params.items():
+                dest = p if self.members == 1 else p.select(self.member_dim(name), k)
+                # up to unit dims: a member's own SAC temperature is [1], a solo run's a scalar
+                if dest.squeeze().shape != state[name].squeeze().shape:
+                    raise ValueError(f"{name} is {list(state[name].shape)} there, {list(dest.shape)} here")
+                dest.copy_(state[name].reshape(dest.shape))
+
     def state_dict(self) -> dict[str, Any]:
         """Everything training changes: networks (target networks included), exploration counters,
         optimizer, schedules, the replay buffer's contents and write position, the target updater's

@@ -78,6 +78,8 @@ def check_config(cfg: DictConfig) -> None:
         _need(int(t.video_every) >= 1, "trainer.video_every", t.video_every, "an integer >= 1 or null")
     _need(t.final_policy in ("best_eval", "last", "validated"), "trainer.final_policy", t.final_policy,
           "best_eval, last or validated")
+    _need(cfg.get("init_from_parts", "all") in ("all", "policy"), "init_from_parts", cfg.get("init_from_parts"),
+          "all or policy")
     for key in ("validation_candidates", "validation_episodes"):
         _need(int(t[key]) >= 1, f"trainer.{key}", t[key], "an integer >= 1")
     _need(int(env.num_envs) >= 1, "env.num_envs", env.num_envs, "an integer >= 1")

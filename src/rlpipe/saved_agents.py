@@ -96,9 +96,10 @@ def read_checkpoint(path: Path) -> dict:
     return state
 
 
-def initial_policy(source: str, algo: str) -> dict:
-    """`init_from=`: the policy weights a fresh run starts from: a shipped agent's (by name) or a
-    one-seed run's or member directory's best_policy.pt, trained by the same algorithm."""
+def initial_weights(source: str, algo: str) -> dict:
+    """`init_from=`: the weights a fresh run starts from, a shipped agent's (by name) or a one-seed
+    run's or member directory's best_policy.pt, trained by the same algorithm: {"policy", "networks"}
+    ("networks": every network it trained, critics included; None in files saved before they were)."""
     config_dir, path = (resolve(None, source, "best") if source in pretrained_names()
                         else resolve(source, None, "best"))
     state = read_checkpoint(path)
@@ -106,7 +107,7 @@ def initial_policy(source: str, algo: str) -> dict:
         raise AgentLoadError(f"{path} holds an algo={state['algo']} agent; this run trains algo={algo}")
     if "policy" not in state:
         raise AgentLoadError(f"{path} holds no policy weights")
-    return state["policy"]
+    return {"policy": state["policy"], "networks": state.get("networks")}
 
 
 def load_agent(run: str | None = None, pretrained: str | None = None, checkpoint: str = "latest") -> SavedAgent:

@@ -242,7 +242,8 @@ class Config:
     num_seeds: int = 1  # members trained in one process, seeds seed .. seed + num_seeds - 1
     device: str = "cpu"  # networks, loss, replay storage and torch-native envs
     resume: str | None = None
-    init_from: str | None = None  # a shipped agent's name or a run directory: the policy's starting weights
+    init_from: str | None = None  # a shipped agent's name or a run directory: its weights start this run's
+    init_from_parts: str = "all"  # all: every network it was trained with (critics too) | policy: the policy alone
     trainer: TrainerConfig = field(default_factory=TrainerConfig)
     algo: Any = MISSING
     env: Any = MISSING

@@ -218,8 +218,9 @@ class Run:
         for k, member in enumerate(self.members):
             mean = self.eval_mean[k].item()
             if len(member.candidates) < keep or mean > member.candidates[-1]["eval_return_mean"]:
-                member.candidates.append({"eval_return_mean": mean, "iteration": self.iteration,
-                                          "policy": member_state_dict(self.agent.policy, k)})  # a small copy
+                member.candidates.append({"eval_return_mean": mean, "iteration": self.iteration,  # small copies
+                                          "policy": member_state_dict(self.agent.policy, k),
+                                          "networks": self.agent.member_networks(k)})
                 # stable: of equal evaluations the earlier stays ahead (the first maximum is the best)
                 member.candidates = sorted(member.candidates, key=lambda c: -c["eval_return_mean"])[:keep]
         if self.on_evaluate is not None and self.on_evaluate(self.iteration, self.eval_mean.tolist()):
@@ -316,7 +317,7 @@ def setup(cfg: DictConfig, run_dir: Path, resume: bool, member_seeds: list[int] 
     if resumed is not None:
         agent.load_state_dict(resumed["agent"])
     elif cfg.get("init_from") is not None:
-        start_from(agent, cfg.init_from, cfg.algo.name)
+        start_from(agent, cfg.init_from, cfg.algo.name, cfg.get("init_from_parts", "all"))
     done_frames = resumed["frames"] if resumed is not None else 0
     if agent.env_transforms is not None:  # built before the agent: building it later shifts the seeds' streams
         for transform in agent.env_transforms():
@@ -373,26 +374,39 @@ def setup(cfg: DictConfig, run_dir: Path, resume: bool, member_seeds: list[int] 
     return run
 
 
-def start_from(agent: Agent, source: str, algo: str) -> None:
-    """`init_from=`: every member's policy starts from a trained one's weights (a Q-network, an
-    actor); the rest (critics, optimizer, exploration, replay) starts fresh as the config says, and
+def start_from(agent: Agent, source: str, algo: str, parts: str = "all") -> None:
+    """`init_from=`: every member starts from a trained agent's weights: with `parts=all` every network
+    it was trained with (the policy and its critic or Q-networks: an actor fine-tuned against a fresh
+    critic is pulled off course before the critic has learned, README "Transfer"), with `parts=policy`
+    the policy alone. The rest (optimizer, exploration, replay) starts fresh as the config says, and
     target networks copy the loaded weights. A network of another shape is refused in one line."""
-    from rlpipe.saved_agents import AgentLoadError, initial_policy
+    from rlpipe.saved_agents import AgentLoadError, initial_weights
 
     try:
-        state = initial_policy(source, algo)
+        state = initial_weights(source, algo)
     except AgentLoadError as err:
         raise ConfigError(f"init_from={source}: {err}") from None
     here = member_state_dict(agent.policy, 0)
-    if state.keys() != here.keys():
+    policy = state["policy"]
+    if policy.keys() != here.keys():
         raise ConfigError(f"init_from={source}: its policy has other layers than this run's "
-                          f"({sorted(state.keys() ^ here.keys())[:3]} in one only)")
+                          f"({sorted(policy.keys() ^ here.keys())[:3]} in one only)")
     for key, value in here.items():
-        if state[key].shape != value.shape:
+        if policy[key].shape != value.shape:
             raise ConfigError(f"init_from={source}: its policy does not fit this run's network ({key} is "
-                              f"{list(state[key].shape)} there, {list(value.shape)} here)")
+                              f"{list(policy[key].shape)} there, {list(value.shape)} here)")
+    networks = state["networks"] if parts == "all" else None
+    if parts == "all" and networks is None:
+        print(f"init_from={source}: its file holds the policy alone (saved before critics were): "
+              "the other networks start fresh", file=sys.stderr)
     for k in range(agent.members):
-        load_member_state_dict(agent.policy, k, state)
+        load_member_state_dict(agent.policy, k, policy)
+        if networks is not None:
+            try:
+                agent.load_member_networks(k, networks)
+            except ValueError as err:
+                raise ConfigError(f"init_from={source}: its networks do not fit this run's: {err} "
+                                  "(init_from_parts=policy loads its policy alone)") from None
     if agent.target_updater is not None:  # TorchRL initialised the targets from the random weights
         agent.target_updater.initialized = False
         agent.target_updater.init_()
@@ -536,7 +550,8 @@ def validate(run: Run, last_policies: list[dict], mean_returns: Callable[[], tor
     maximum over ~150 ten-episode evaluations is mostly luck; on 50 fresh episodes the luck is
     small. Returns every member's candidates with their validation mean."""
     options = [[*m.candidates, {"eval_return_mean": run.eval_mean[k].item(), "iteration": run.iteration,
-                                "policy": last_policies[k], "last": True}] for k, m in enumerate(run.members)]
+                                "policy": last_policies[k], "networks": run.agent.member_networks(k), "last": True}]
+               for k, m in enumerate(run.members)]
     # Candidate j of every member at once; a member with fewer candidates repeats its last.
     for j in range(max(len(o) for o in options)):
         load([o[min(j, len(o) - 1)]["policy"] for o in options])
@@ -545,6 +560,12 @@ def validate(run: Run, last_policies: list[dict], mean_returns: Callable[[], tor
             if j < len(o):
                 o[j]["validation_return_mean"] = means[k]
     return options
+
+
+def save_policy(path: Path, candidate: dict, cfg: DictConfig) -> None:
+    """A member's chosen weights: its policy, and every network it was trained with (for `init_from`)."""
+    save_checkpoint(path, {"policy": candidate["policy"], "networks": candidate.get("networks"),
+                           "iteration": candidate["iteration"], "algo": cfg.algo.name, "env": cfg.env.name})
 
 
 def finish(run: Run) -> dict:
@@ -573,8 +594,7 @@ def finish(run: Run) -> dict:
     last_policies = [member_state_dict(agent.policy, k) for k in range(k_members)]
     last = final_returns()
     for m in run.members:
-        save_checkpoint(m.dir / "best_policy.pt", {"policy": m.best["policy"], "iteration": m.best["iteration"],
-                                                   "algo": cfg.algo.name, "env": cfg.env.name})
+        save_policy(m.dir / "best_policy.pt", m.best, cfg)
     load([m.best["policy"] for m in run.members])
     best_eval = final_returns()
     validation = validated = None
@@ -584,8 +604,7 @@ def finish(run: Run) -> dict:
         load([c["policy"] for c in chosen])
         validated = final_returns()
         for m, c in zip(run.members, chosen, strict=True):
-            save_checkpoint(m.dir / "validated_policy.pt", {"policy": c["policy"], "iteration": c["iteration"],
-                                                            "algo": cfg.algo.name, "env": cfg.env.name})
+            save_policy(m.dir / "validated_policy.pt", c, cfg)
     summaries = []
     for k, m in enumerate(run.members):
         final = {"best_eval": best_eval, "last": last, "validated": validated}[t.final_policy][k]
@@ -597,7 +616,8 @@ def finish(run: Run) -> dict:
             "best_eval_iteration": m.best["iteration"], "best_eval_return_mean": m.best["eval_return_mean"],
             **({} if validation is None else {
                 "validated_policy_return": validated[k], "validated_iteration": chosen[k]["iteration"],
-                "validation": [{key: v for key, v in c.items() if key != "policy"} for c in validation[k]]}),
+                "validation": [{key: v for key, v in c.items() if key not in ("policy", "networks")}
+                               for c in validation[k]]}),
             "random_policy_return": run.random_return[k], "last_eval_return_mean": run.eval_mean[k].item(),
             "wall_time_s": train_time, "iterations_per_s": run.iteration / train_time, "versions": versions(),
         }
