@@ -100,6 +100,8 @@ def test_a_killed_search_resumes_keeping_its_finished_trials(tmp_path):
     assert len([t for t in study.trials if t.state in done]) == 4
     for number, (params, value) in before.items():  # kept, not re-run
         assert (study.trials[number].params, study.trials[number].value) == (params, value)
+    params = [tuple(sorted(t.params.items())) for t in study.trials if t.state in done]
+    assert len(set(params)) == len(params)  # the resumed sampler draws new parameters, not the first trials' again
 
 
 def test_the_ray_backend_runs_the_same_search_on_a_local_ray(tmp_path):
@@ -123,6 +125,8 @@ def test_two_trial_processes_share_one_study(tmp_path):
     starts = sorted(t.datetime_start for t in trials)
     ends = sorted(t.datetime_complete for t in trials if t.datetime_complete)
     assert starts[1] < ends[0]  # two trials were running at once
+    params = [tuple(sorted(t.params.items())) for t in trials]
+    assert len(set(params)) == len(params)  # each process samples its own (one seed drew the same twice)
 
 
 @pytest.mark.parametrize("override,message", [

@@ -145,16 +145,26 @@ def make_pruner(s: DictConfig, eval_every: int) -> optuna.pruners.BasePruner:
     return optuna.pruners.NopPruner()
 
 
-def open_study(cfg: DictConfig, directory: Path) -> optuna.Study:
+def open_study(cfg: DictConfig, directory: Path, worker: int = 0) -> optuna.Study:
+    """The shared study, with this trial process's own sampler. Its seed is `search.sampler_seed` for
+    the first process of a new search; other processes, and processes joining a study that already
+    has trials (a resumed search), get their own: with one seed, every process would draw the same
+    parameters (TPE's random start-up draws come from its seeded RNG, not from the shared study)."""
     from optuna.storages import JournalStorage
     from optuna.storages.journal import JournalFileBackend
 
     s = cfg.search
     storage = JournalStorage(JournalFileBackend(str(directory / STUDY_FILE)))
-    return optuna.create_study(study_name=s.study_name, storage=storage, load_if_exists=True,
-                               direction=s.direction,
-                               sampler=optuna.samplers.TPESampler(seed=s.sampler_seed),
-                               pruner=make_pruner(s, int(cfg.trainer.eval_every)))
+
+    def study(sampler_seed: int) -> optuna.Study:
+        return optuna.create_study(study_name=s.study_name, storage=storage, load_if_exists=True,
+                                   direction=s.direction, sampler=optuna.samplers.TPESampler(seed=sampler_seed),
+                                   pruner=make_pruner(s, int(cfg.trainer.eval_every)))
+
+    existing = len(study(s.sampler_seed).get_trials(deepcopy=False))
+    if worker == 0 and existing == 0:
+        return study(s.sampler_seed)
+    return study(int(np.random.SeedSequence([s.sampler_seed, worker, existing]).generate_state(1)[0]))
 
 
 def finished(study: optuna.Study) -> int:
@@ -184,7 +194,7 @@ def objective_fn(cfg: DictConfig, directory: Path):
     return objective
 
 
-def _worker(cfg_container: dict, directory: str) -> None:
+def _worker(cfg_container: dict, directory: str, worker: int = 0) -> None:
     """One trial process: takes trials from the shared study until it holds n_trials finished ones."""
     import torch
 
@@ -194,7 +204,7 @@ def _worker(cfg_container: dict, directory: str) -> None:
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     cfg = OmegaConf.create(cfg_container)
     torch.set_num_threads(int(cfg.trainer.torch_threads))
-    study = open_study(cfg, Path(directory))
+    study = open_study(cfg, Path(directory), worker)
     states = (optuna.trial.TrialState.COMPLETE, optuna.trial.TrialState.PRUNED)
     callback = optuna.study.MaxTrialsCallback(int(cfg.search.n_trials), states=states)
     while finished(study) < int(cfg.search.n_trials):
@@ -204,10 +214,13 @@ def _worker(cfg_container: dict, directory: str) -> None:
 def requeue_interrupted(study: optuna.Study) -> int:
     """Trials left RUNNING by a killed search: marked failed, their parameters queued to run again."""
     stale = study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.RUNNING,))
+    queued = []
     for trial in stale:
         study.tell(trial.number, state=optuna.trial.TrialState.FAIL)
-        study.enqueue_trial(trial.params, user_attrs={"requeued_from": trial.number})
-    return len(stale)
+        if trial.params not in queued:  # two processes that ran the same parameters: once again is enough
+            study.enqueue_trial(trial.params, user_attrs={"requeued_from": trial.number})
+            queued.append(trial.params)
+    return len(queued)
 
 
 def search_dir(cfg: DictConfig) -> Path:
@@ -248,7 +261,7 @@ def run_optuna(cfg: DictConfig, directory: Path) -> optuna.Study:
         _worker(container, str(directory))
     else:  # processes, not threads: each trial process trains on its own core
         ctx = multiprocessing.get_context("spawn")
-        workers = [ctx.Process(target=_worker, args=(container, str(directory))) for _ in range(jobs)]
+        workers = [ctx.Process(target=_worker, args=(container, str(directory), w)) for w in range(jobs)]
         for w in workers:
             w.start()
         for w in workers:
