@@ -83,6 +83,9 @@ class Agent:
     # After each gradient step, its minibatch (with what the loss wrote into it, e.g. TD errors):
     # prioritized replay's new priorities.
     after_update: Callable[[TensorDictBase], None] | None = None
+    # Set by the trainer (rlpipe/observation_stats.py): each member's frozen observation statistics,
+    # {"loc", "scale"} [K, D], which `env_transforms` then normalises by; None without.
+    observation_stats: dict[str, torch.Tensor] | None = None
 
     def __post_init__(self):
         if self.minibatches is None:
@@ -127,6 +130,7 @@ class Agent:
             "schedules": [s.state_dict() for s in self.schedules],
             "replay_buffer": self.replay_buffer.state_dict() if self.replay_buffer is not None else None,
             "target_updater_counter": getattr(self.target_updater, "counter", None),
+            "observation_stats": self.observation_stats,  # frozen: restored by the trainer (resume)
         }
 
     def load_state_dict(self, state: dict[str, Any]) -> None:

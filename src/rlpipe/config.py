@@ -83,6 +83,8 @@ def check_config(cfg: DictConfig) -> None:
     for key in ("validation_candidates", "validation_episodes"):
         _need(int(t[key]) >= 1, f"trainer.{key}", t[key], "an integer >= 1")
     _need(int(env.num_envs) >= 1, "env.num_envs", env.num_envs, "an integer >= 1")
+    _need(int(env.get("observation_stats_steps", 0)) >= 0, "env.observation_stats_steps",
+          env.get("observation_stats_steps"), "an integer >= 0 (0: off)")
     _need(env.get("backend", "gymnasium") in ("torch", "gymnasium"), "env.backend", env.get("backend"),
           "torch or gymnasium")
     check_device(cfg.get("device", "cpu"))

@@ -14,6 +14,7 @@ from pathlib import Path
 from hydra.utils import get_method
 from omegaconf import DictConfig
 
+from rlpipe import observation_stats
 from rlpipe.agent import Agent
 from rlpipe.config import saved_config
 from rlpipe.envs import make_env
@@ -107,7 +108,8 @@ def initial_weights(source: str, algo: str) -> dict:
         raise AgentLoadError(f"{path} holds an algo={state['algo']} agent; this run trains algo={algo}")
     if "policy" not in state:
         raise AgentLoadError(f"{path} holds no policy weights")
-    return {"policy": state["policy"], "networks": state.get("networks")}
+    return {"policy": state["policy"], "networks": state.get("networks"),
+            "observation_stats": state.get("observation_stats")}
 
 
 def load_agent(run: str | None = None, pretrained: str | None = None, checkpoint: str = "latest") -> SavedAgent:
@@ -128,4 +130,7 @@ def load_agent(run: str | None = None, pretrained: str | None = None, checkpoint
     except (RuntimeError, KeyError, ValueError) as err:
         raise AgentLoadError(f"{path} does not fit the networks of {config_dir}/config.yaml "
                              f"({str(err).splitlines()[0]})") from None
+    stats = state["agent"].get("observation_stats") if "agent" in state else state.get("observation_stats")
+    if stats is not None:  # the policy reads its observations normalised as in training
+        observation_stats.attach(agent, stats)
     return SavedAgent(cfg, agent, path, state.get("iteration"))

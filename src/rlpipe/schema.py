@@ -42,6 +42,7 @@ class EnvConfig:
     num_envs: int = 1
     truncation_is_terminal: bool = False
     normalize_observations: bool = False
+    observation_stats_steps: int = 0  # random steps per copy whose mean/std normalise observations; 0: off
     reward_shaping: Any = None  # a Transform to instantiate (`_target_` and its arguments), or null
     plot_ylim: list[float] | None = None
     success: Any = None  # terminated | truncated | a minimum return

@@ -32,7 +32,7 @@ from hydra.utils import get_method, instantiate
 from omegaconf import DictConfig, OmegaConf
 from tqdm import tqdm
 
-from rlpipe import env_state
+from rlpipe import env_state, observation_stats
 from rlpipe.agent import (
     Agent,
     CollectorFailed,
@@ -314,10 +314,16 @@ def setup(cfg: DictConfig, run_dir: Path, resume: bool, member_seeds: list[int] 
     agent: Agent = make_agent(cfg.algo, spec_env, iterations=t.iterations,
                               seeds=seeds if several else None, device=device)
     spec_env.close()
+    stats = None  # the observation statistics this run normalises by: resumed, transferred or measured
     if resumed is not None:
         agent.load_state_dict(resumed["agent"])
+        stats = resumed["agent"].get("observation_stats")
     elif cfg.get("init_from") is not None:
-        start_from(agent, cfg.init_from, cfg.algo.name, cfg.get("init_from_parts", "all"))
+        stats = start_from(agent, cfg.init_from, cfg.algo.name, cfg.get("init_from_parts", "all"))
+    if stats is None and cfg.env.get("observation_stats_steps", 0) > 0:
+        stats = observation_stats.measure(cfg.env, seeds, cfg.env.observation_stats_steps)
+    if stats is not None:  # a transferred policy keeps the normalisation it was trained with
+        observation_stats.attach(agent, stats)
     done_frames = resumed["frames"] if resumed is not None else 0
     if agent.env_transforms is not None:  # built before the agent: building it later shifts the seeds' streams
         for transform in agent.env_transforms():
@@ -374,12 +380,13 @@ def setup(cfg: DictConfig, run_dir: Path, resume: bool, member_seeds: list[int] 
     return run
 
 
-def start_from(agent: Agent, source: str, algo: str, parts: str = "all") -> None:
+def start_from(agent: Agent, source: str, algo: str, parts: str = "all") -> dict | None:
     """`init_from=`: every member starts from a trained agent's weights: with `parts=all` every network
     it was trained with (the policy and its critic or Q-networks: an actor fine-tuned against a fresh
     critic is pulled off course before the critic has learned, README "Transfer"), with `parts=policy`
     the policy alone. The rest (optimizer, exploration, replay) starts fresh as the config says, and
-    target networks copy the loaded weights. A network of another shape is refused in one line."""
+    target networks copy the loaded weights. A network of another shape is refused in one line.
+    Returns the observation statistics the policy was trained with (None if it had none)."""
     from rlpipe.saved_agents import AgentLoadError, initial_weights
 
     try:
@@ -410,6 +417,9 @@ def start_from(agent: Agent, source: str, algo: str, parts: str = "all") -> None
     if agent.target_updater is not None:  # TorchRL initialised the targets from the random weights
         agent.target_updater.initialized = False
         agent.target_updater.init_()
+    if state["observation_stats"] is None:
+        return None
+    return {key: value.expand(agent.members, -1) for key, value in state["observation_stats"].items()}
 
 
 def claim(run_dir: Path) -> None:
@@ -507,7 +517,8 @@ def loop(run: Run) -> None:
             if t.video_every and run.iteration % t.video_every == 0:  # only this env renders (rendering is slow)
                 m = run.members[0]
                 record_episodes(run.cfg.env, run.solo_policy(0), m.dir / "videos" / f"iter_{run.iteration:08d}",
-                                episodes=1, seed=m.seed + 3, policy_transforms=agent.env_transforms)
+                                episodes=1, seed=m.seed + 3,
+                                policy_transforms=observation_stats.member_transforms(agent, 0))
             if run.iteration % t.checkpoint_every == 0 and run.iteration < t.iterations:
                 run.checkpoint()
             if stop.signal is not None:
@@ -562,10 +573,12 @@ def validate(run: Run, last_policies: list[dict], mean_returns: Callable[[], tor
     return options
 
 
-def save_policy(path: Path, candidate: dict, cfg: DictConfig) -> None:
-    """A member's chosen weights: its policy, and every network it was trained with (for `init_from`)."""
+def save_policy(path: Path, candidate: dict, cfg: DictConfig, stats: dict | None) -> None:
+    """A member's chosen weights: its policy, every network it was trained with (for `init_from`)
+    and the observation statistics its policy reads through (None without)."""
     save_checkpoint(path, {"policy": candidate["policy"], "networks": candidate.get("networks"),
-                           "iteration": candidate["iteration"], "algo": cfg.algo.name, "env": cfg.env.name})
+                           "observation_stats": stats, "iteration": candidate["iteration"],
+                           "algo": cfg.algo.name, "env": cfg.env.name})
 
 
 def finish(run: Run) -> dict:
@@ -593,8 +606,8 @@ def finish(run: Run) -> dict:
 
     last_policies = [member_state_dict(agent.policy, k) for k in range(k_members)]
     last = final_returns()
-    for m in run.members:
-        save_policy(m.dir / "best_policy.pt", m.best, cfg)
+    for k, m in enumerate(run.members):
+        save_policy(m.dir / "best_policy.pt", m.best, cfg, observation_stats.member_stats(agent, k))
     load([m.best["policy"] for m in run.members])
     best_eval = final_returns()
     validation = validated = None
@@ -603,8 +616,8 @@ def finish(run: Run) -> dict:
         chosen = [max(v, key=lambda c: c["validation_return_mean"]) for v in validation]
         load([c["policy"] for c in chosen])
         validated = final_returns()
-        for m, c in zip(run.members, chosen, strict=True):
-            save_policy(m.dir / "validated_policy.pt", c, cfg)
+        for k, (m, c) in enumerate(zip(run.members, chosen, strict=True)):
+            save_policy(m.dir / "validated_policy.pt", c, cfg, observation_stats.member_stats(agent, k))
     summaries = []
     for k, m in enumerate(run.members):
         final = {"best_eval": best_eval, "last": last, "validated": validated}[t.final_policy][k]
