@@ -14,7 +14,7 @@ import hydra
 from omegaconf import DictConfig
 
 from rlpipe import quiet_third_party
-from rlpipe.agent import ConfigError
+from rlpipe.agent import ConfigError, TrainingInterrupted
 from rlpipe.config import check_config
 from rlpipe.search import check_search, prepare, run_optuna, write_results
 
@@ -36,6 +36,10 @@ def main(cfg: DictConfig) -> None:
     except ConfigError as err:
         print(f"config error: {err}", file=sys.stderr)
         sys.exit(2)
+    except TrainingInterrupted as err:  # SIGINT, SIGTERM: the trials in flight were checkpointed and stopped
+        print(f"search interrupted: its finished trials are kept in {directory}; continue it with "
+              "search.resume=true", file=sys.stderr)
+        sys.exit(128 + err.signum)
     print(f"{result['trials']} trials ({result['complete']} complete, {result['pruned']} pruned, "
           f"{result['frames']:,} frames) in {directory}")
     if "best_value" in result:

@@ -104,6 +104,33 @@ def test_a_killed_search_resumes_keeping_its_finished_trials(tmp_path):
     assert len(set(params)) == len(params)  # the resumed sampler draws new parameters, not the first trials' again
 
 
+def test_a_sigterm_stops_every_trial_process_and_a_resume_reruns_the_interrupted_trials(tmp_path):
+    directory = tmp_path / "s"
+    proc = search(["search.n_trials=4", "search.n_jobs=2", "trainer.iterations=3000", f"search.dir={directory}"],
+                  cwd=tmp_path, wait=False)
+    deadline = time.time() + 300
+    while time.time() < deadline:  # SIGTERM to the search process alone, once both trials are training
+        time.sleep(1)
+        if (directory / STUDY_FILE).exists() and sum(t.user_attrs.get("iterations", 0) >= 40
+                                                     for t in _study(directory).trials) >= 2:
+            break
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 128 + signal.SIGTERM and "search.resume=true" in err, err[-2000:]
+    assert "Traceback" not in err, err[-3000:]
+    trials = _study(directory).trials
+    assert not [t.number for t in trials if t.state == optuna.trial.TrialState.RUNNING]  # no process left training
+    interrupted = {t.number: t.params for t in trials if t.user_attrs.get("interrupted")}
+    assert len(interrupted) == 2
+    finished = sum(t.state.is_finished() and not t.user_attrs.get("interrupted") for t in trials)
+    resumed = search([f"search.n_trials={finished + 2}", f"search.dir={directory}", "search.resume=true"],
+                     cwd=tmp_path)
+    assert resumed.returncode == 0, resumed.stderr[-3000:]
+    rerun = {t.user_attrs.get("requeued_from"): t for t in _study(directory).trials}
+    for number, params in interrupted.items():
+        assert rerun[number].params == params and rerun[number].state.is_finished()
+
+
 def test_the_ray_backend_runs_the_same_search_on_a_local_ray(tmp_path):
     result = search(["search.n_trials=2", "search.backend=ray", f"search.dir={tmp_path}/s"], cwd=tmp_path)
     assert result.returncode == 0, result.stderr[-3000:]

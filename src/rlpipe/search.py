@@ -14,6 +14,7 @@ from __future__ import annotations
 import csv
 import json
 import multiprocessing
+import signal
 import sys
 from pathlib import Path
 from typing import Any
@@ -22,7 +23,7 @@ import numpy as np
 import optuna
 from omegaconf import DictConfig, OmegaConf
 
-from rlpipe.agent import ConfigError, TrainingStopped
+from rlpipe.agent import ConfigError, TrainingInterrupted, TrainingStopped
 
 STUDY_FILE = "study.journal"
 
@@ -187,6 +188,10 @@ def objective_fn(cfg: DictConfig, directory: Path):
         except TrainingStopped as err:
             trial.set_user_attr("frames", err.frames)
             raise optuna.TrialPruned(str(err)) from None
+        except TrainingInterrupted:  # Ctrl-C, SIGTERM: Optuna marks it failed; a resume runs it again
+            trial.set_user_attr("interrupted", True)
+            optuna.logging.set_verbosity(optuna.logging.ERROR)  # not a traceback per trial: the search says it
+            raise
         trial.set_user_attr("frames", summary["frames"])
         trial.set_user_attr("run_dir", str(run_dir.relative_to(directory)))
         return value
@@ -194,7 +199,7 @@ def objective_fn(cfg: DictConfig, directory: Path):
     return objective
 
 
-def _worker(cfg_container: dict, directory: str, worker: int = 0) -> None:
+def _worker(cfg_container: dict, directory: str, worker: int = 0, worker_process: bool = False) -> None:
     """One trial process: takes trials from the shared study until it holds n_trials finished ones."""
     import torch
 
@@ -207,16 +212,27 @@ def _worker(cfg_container: dict, directory: str, worker: int = 0) -> None:
     study = open_study(cfg, Path(directory), worker)
     states = (optuna.trial.TrialState.COMPLETE, optuna.trial.TrialState.PRUNED)
     callback = optuna.study.MaxTrialsCallback(int(cfg.search.n_trials), states=states)
-    while finished(study) < int(cfg.search.n_trials):
-        study.optimize(objective_fn(cfg, Path(directory)), n_trials=1, callbacks=[callback])
+    try:
+        while finished(study) < int(cfg.search.n_trials):
+            study.optimize(objective_fn(cfg, Path(directory)), n_trials=1, callbacks=[callback])
+    except TrainingInterrupted as err:
+        if worker_process:  # one line, not a traceback per trial process
+            sys.exit(128 + err.signum)
+        raise
 
 
 def requeue_interrupted(study: optuna.Study) -> int:
-    """Trials left RUNNING by a killed search: marked failed, their parameters queued to run again."""
+    """Trials a stopped search did not finish, queued to run again with their parameters: those left
+    RUNNING by a kill (marked failed first) and those an interrupt (SIGINT, SIGTERM) failed."""
     stale = study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.RUNNING,))
-    queued = []
     for trial in stale:
         study.tell(trial.number, state=optuna.trial.TrialState.FAIL)
+    requeued = {t.user_attrs["requeued_from"] for t in study.get_trials(deepcopy=False)
+                if "requeued_from" in t.user_attrs}
+    stale += [t for t in study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.FAIL,))
+              if t.user_attrs.get("interrupted") and t.number not in requeued]
+    queued = []
+    for trial in stale:
         if trial.params not in queued:  # two processes that ran the same parameters: once again is enough
             study.enqueue_trial(trial.params, user_attrs={"requeued_from": trial.number})
             queued.append(trial.params)
@@ -261,11 +277,24 @@ def run_optuna(cfg: DictConfig, directory: Path) -> optuna.Study:
         _worker(container, str(directory))
     else:  # processes, not threads: each trial process trains on its own core
         ctx = multiprocessing.get_context("spawn")
-        workers = [ctx.Process(target=_worker, args=(container, str(directory), w)) for w in range(jobs)]
+        workers = [ctx.Process(target=_worker, args=(container, str(directory), w, True)) for w in range(jobs)]
         for w in workers:
             w.start()
-        for w in workers:
-            w.join()
+
+        def stop_workers(signum, frame):  # a SIGTERM to this process alone would leave them training
+            for w in workers:
+                if w.is_alive():
+                    w.terminate()  # SIGTERM: each checkpoints its trial and stops
+            for w in workers:
+                w.join()
+            raise TrainingInterrupted("the search was stopped", signum)
+
+        previous = signal.signal(signal.SIGTERM, stop_workers)
+        try:
+            for w in workers:
+                w.join()
+        finally:
+            signal.signal(signal.SIGTERM, previous)
         failed = [w.exitcode for w in workers if w.exitcode != 0]
         if failed:
             raise RuntimeError(f"{len(failed)} of {jobs} trial processes failed (exit codes {failed}); the "
