@@ -19,7 +19,7 @@ search:
   sampler_seed: 0
   pruner:
     type: median
-    warmup_evaluations: 30  # of 59: this recipe leaves -200 at 20-40k env steps (10-20 evaluations)
+    warmup_evaluations: 30  # of 59: half the run; a MountainCar agent's early evaluations say little
     startup_trials: 4
   space:
     algo:
