@@ -101,8 +101,8 @@ class Agent:
 
     def member_networks(self, k: int) -> dict[str, torch.Tensor]:
         """Member k's trained networks, every parameter the loss trains (policy, critics, Q-networks),
-        as the same recipe trained alone holds them (up to unit dims): what a shipped agent carries so that `init_from`
-        can transfer its critic too (copies on the CPU)."""
+        as the same recipe trained alone holds them (up to unit dims): what a shipped agent carries so
+        that `init_from` can transfer its critic too (copies on the CPU)."""
         return {name: (p if self.members == 1 else p.select(self.member_dim(name), k)).detach().cpu().clone()
                 for name, p in self.loss.named_parameters()}
 

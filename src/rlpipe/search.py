@@ -157,15 +157,14 @@ def open_study(cfg: DictConfig, directory: Path, worker: int = 0) -> optuna.Stud
     s = cfg.search
     storage = JournalStorage(JournalFileBackend(str(directory / STUDY_FILE)))
 
-    def study(sampler_seed: int) -> optuna.Study:
-        return optuna.create_study(study_name=s.study_name, storage=storage, load_if_exists=True,
-                                   direction=s.direction, sampler=optuna.samplers.TPESampler(seed=sampler_seed),
-                                   pruner=make_pruner(s, int(cfg.trainer.eval_every)))
-
-    existing = len(study(s.sampler_seed).get_trials(deepcopy=False))
-    if worker == 0 and existing == 0:
-        return study(s.sampler_seed)
-    return study(int(np.random.SeedSequence([s.sampler_seed, worker, existing]).generate_state(1)[0]))
+    study = optuna.create_study(study_name=s.study_name, storage=storage, load_if_exists=True,
+                                direction=s.direction, sampler=optuna.samplers.TPESampler(seed=s.sampler_seed),
+                                pruner=make_pruner(s, int(cfg.trainer.eval_every)))
+    existing = len(study.get_trials(deepcopy=False))
+    if worker > 0 or existing > 0:
+        seed = np.random.SeedSequence([s.sampler_seed, worker, existing]).generate_state(1)[0]
+        study.sampler = optuna.samplers.TPESampler(seed=int(seed))
+    return study
 
 
 def finished(study: optuna.Study) -> int:
