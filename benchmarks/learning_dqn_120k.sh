@@ -3,7 +3,8 @@
 # steps" and "Reward shaping"): each row one process with all its members, JOBS rows at a time.
 #   bash benchmarks/learning_dqn_120k.sh [OUT_DIR] [row ...]
 # rows: recipe (seeds 0-4), fresh (seeds 100-104), one_step, potential, no_shaping, rainbow (seeds 0-2),
-#       defaults_potential, defaults_no_shaping (the defaults' 600k frames, seeds 0-2)
+#       defaults_potential, defaults_no_shaping (the defaults' 600k frames, seeds 0-2),
+#       and Rainbow's parts one at a time on the recipe (seeds 0-2): double, dueling, prioritized, c51, noisy
 set -euo pipefail
 cd "$(dirname "$0")/.."
 out=${1:-outputs/benchmarks/dqn_120k}
@@ -19,6 +20,11 @@ declare -A args=(
   [rainbow]="experiment=mountaincar_rainbow num_seeds=3"
   [defaults_potential]="algo=dqn env=mountaincar num_seeds=3 env.reward_shaping.form=potential"
   [defaults_no_shaping]="algo=dqn env=mountaincar num_seeds=3 env.reward_shaping=null"
+  [double]="experiment=mountaincar_dqn_120k num_seeds=3 algo.double_dqn=true"
+  [dueling]="experiment=mountaincar_dqn_120k num_seeds=3 algo.q_network.dueling=true"
+  [prioritized]="experiment=mountaincar_dqn_120k num_seeds=3 algo.prioritized_replay.enabled=true algo.prioritized_replay.alpha=0.5"
+  [c51]="experiment=mountaincar_dqn_120k num_seeds=3 algo.double_dqn=true algo.distributional.enabled=true algo.distributional.v_min=-50.0 algo.distributional.v_max=0.0"
+  [noisy]="experiment=mountaincar_dqn_120k num_seeds=3 algo.q_network.noisy=true algo.exploration.eps_init=0.0 algo.exploration.eps_end=0.0"
 )
 mkdir -p "$out"
 for row in "${rows[@]}"; do echo "$row ${args[$row]}"; done | xargs -P "${JOBS:-2}" -L 1 sh -c \

@@ -190,7 +190,9 @@ SAC_SMALL = [*_BASE, "algo=sac", "env=pendulum", "trainer.iterations=40", "train
              "algo.actor.num_cells=[16]", "algo.critic.num_cells=[16]"]
 
 
-@pytest.mark.parametrize("overrides", [SMALL, A2C_SMALL, PPO_SMALL, SAC_SMALL], ids=["dqn", "a2c", "ppo", "sac"])
+@pytest.mark.parametrize("overrides",
+                         [SMALL, A2C_SMALL, PPO_SMALL, SAC_SMALL, [*SAC_SMALL, "algo.ou_noise.enabled=true"]],
+                         ids=["dqn", "a2c", "ppo", "sac", "sac_ou_noise"])
 def test_changing_one_members_seed_leaves_the_others_rows_unchanged(tmp_path, overrides):
     cfg = compose_config(overrides)
     train(cfg, tmp_path / "a", member_seeds=[0, 1, 2])

@@ -125,3 +125,36 @@ def test_a_one_seed_run_with_a_state_independent_scale_saves_a_loadable_best_pol
     train(compose_config(overrides), tmp_path / "run")
     report = evaluate(eval_config([f"run={tmp_path / 'run'}", "checkpoint=best", "episodes=2"]))
     assert len(report["returns"]) == 2
+
+
+def test_sac_ou_noise_is_added_in_collection_carried_reset_at_episode_starts_and_not_evaluated():
+    from torchrl.envs import ExplorationType, set_exploration_type
+
+    agent, cfg = _agent([*SAC_SMALL, "algo.ou_noise.enabled=true", "algo.ou_noise.sigma=0.8"])
+    x = cfg.algo.ou_noise
+    env = make_env(cfg.env, train=True, seed=0, policy_transforms=agent.env_transforms)
+    td = env.reset()
+    assert td["is_init"].all()
+    low, high = env.action_spec.space.low, env.action_spec.space.high
+    with set_exploration_type(ExplorationType.RANDOM):
+        torch.manual_seed(1)
+        sampled = agent.policy(td.clone())["action"]
+        torch.manual_seed(1)
+        first = agent.collect_policy(td.clone())
+        noise = first["_ou_prev_noise"]
+        assert (first["_ou_steps"] == 1).all() and noise.abs().min() > 0
+        assert torch.allclose(first["action"], (sampled + noise).clamp(low, high))
+        # The next step continues the same noise: noise' = noise + theta (0 - noise) dt + sigma sqrt(dt) N(0, 1).
+        nxt = first.clone().set("is_init", torch.zeros_like(td["is_init"]))
+        nxt.get("is_init")[0] = True  # copy 0 starts a new episode: its noise starts again from 0
+        torch.manual_seed(2)
+        agent.policy(nxt.clone())
+        draw = torch.randn_like(noise)
+        torch.manual_seed(2)
+        second = agent.collect_policy(nxt)
+    step = x.sigma * x.dt ** 0.5 * draw
+    assert second["_ou_steps"].tolist() == [1] + [2] * (len(noise) - 1)
+    assert torch.allclose(second["_ou_prev_noise"][1:], noise[1:] * (1 - x.theta * x.dt) + step[1:])
+    assert torch.allclose(second["_ou_prev_noise"][0], step[0])
+    with set_exploration_type(ExplorationType.DETERMINISTIC):  # evaluation acts without it
+        assert torch.equal(agent.collect_policy(td.clone())["action"], agent.policy(td.clone())["action"])

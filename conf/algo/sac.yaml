@@ -29,3 +29,8 @@ actor:
 critic:
   num_cells: [256, 256]  # each of the two Q-networks
   lr: 3.0e-4
+ou_noise:                # Ornstein-Uhlenbeck noise on the collected actions (TorchRL's module; off: the actor's own)
+  enabled: false         # noise += theta (0 - noise) dt + sigma sqrt(dt) N(0, 1) per step, reset at episode starts
+  sigma: 0.5
+  theta: 0.15
+  dt: 0.01

@@ -45,7 +45,9 @@ def snapshot(env: EnvBase) -> list[dict[str, Any]] | dict[str, Any] | None:
         if getattr(unwrapped, "state", None) is None:
             return None
         copies.append({
-            "state": torch.as_tensor(np.asarray(unwrapped.state, dtype=np.float64)),
+            # In its own dtype: MountainCarContinuous steps in float32, MountainCar in float64, and a
+            # float32 state restored as float64 steps differently (seen: weights 1e-9 apart after resume).
+            "state": torch.as_tensor(np.array(unwrapped.state)),
             "rng": json.dumps(unwrapped.np_random.bit_generator.state),  # 128-bit ints: kept as text
             "counters": [{k: getattr(layer, k) for k in COUNTERS if k in vars(layer)} for layer in _layers(gym_env)],
         })

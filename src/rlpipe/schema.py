@@ -197,6 +197,14 @@ class SACCriticConfig:
 
 
 @dataclass
+class OUNoiseConfig:
+    enabled: bool = False
+    sigma: float = 0.5
+    theta: float = 0.15
+    dt: float = 1e-2
+
+
+@dataclass
 class SACConfig(ReplayAlgoConfig):
     name: str = "sac"
     builder: str = "rlpipe.algos.sac.make_agent"
@@ -210,6 +218,7 @@ class SACConfig(ReplayAlgoConfig):
     target_entropy: Any = "auto"  # auto: -(action dims); or a number
     actor: SACActorConfig = field(default_factory=SACActorConfig)
     critic: SACCriticConfig = field(default_factory=SACCriticConfig)
+    ou_noise: OUNoiseConfig = field(default_factory=OUNoiseConfig)
 
 
 @dataclass

@@ -9,8 +9,8 @@ import torch
 from omegaconf import DictConfig
 from tensordict.nn import NormalParamExtractor, TensorDictModule, TensorDictSequential
 from torch import nn
-from torchrl.envs import EnvBase
-from torchrl.modules import ProbabilisticActor, TanhNormal
+from torchrl.envs import EnvBase, InitTracker
+from torchrl.modules import OrnsteinUhlenbeckProcessModule, ProbabilisticActor, TanhNormal
 from torchrl.objectives import SACLoss, SoftUpdate, ValueEstimators
 
 from rlpipe.agent import Agent, ConfigError
@@ -106,8 +106,19 @@ def make_agent(cfg: DictConfig, env: EnvBase, iterations: int, seeds: list[int] 
         # over it (MemberSACLoss).
         return replay_buffer.sample().reshape(members, cfg.updates_per_batch, -1).unbind(1)
 
+    collect_policy, env_transforms = actor, None
+    if cfg.ou_noise.enabled:
+        # Temporally correlated exploration (SB3/Zoo's TD3 `noise_type: ornstein-uhlenbeck`, the same
+        # theta/dt/sigma update) added to the sampled action, reset where InitTracker marks an episode
+        # start; its state rides in the collector's tensordict (so checkpoints carry it), one row per
+        # env copy, so members draw disjoint noise. A stand-in for gSDE, which TorchRL lacks.
+        x = cfg.ou_noise
+        ou = OrnsteinUhlenbeckProcessModule(spec, eps_init=1.0, eps_end=1.0, annealing_num_steps=1,
+                                            theta=x.theta, sigma=x.sigma, dt=x.dt, device=device)
+        collect_policy, env_transforms = TensorDictSequential(actor, ou), lambda: [InitTracker()]
+
     return Agent(
-        policy=actor, collect_policy=actor, loss=loss, optimizer=optimizer,
+        policy=actor, collect_policy=collect_policy, loss=loss, optimizer=optimizer, env_transforms=env_transforms,
         frames_per_batch=cfg.frames_per_batch * members, updates_per_batch=cfg.updates_per_batch, members=members,
         replay_buffer=replay_buffer, init_random_frames=cfg.init_random_frames * members,
         target_updater=target_updater, schedules=schedules, max_grad_norm=cfg.max_grad_norm,
