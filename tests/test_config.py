@@ -22,6 +22,14 @@ def test_every_option_composes_and_passes_the_checks(overrides):
     assert OmegaConf.missing_keys(cfg) == set()
 
 
+@pytest.mark.parametrize("pair", sorted(p.stem for p in (ROOT / "conf" / "tuned").glob("*.yaml")))
+def test_every_tuned_pair_composes_and_passes_the_checks_with_several_seeds(pair):
+    algo, env = pair.split("_", 1)
+    cfg = compose_config([f"algo={algo}", f"env={env}", "num_seeds=3"])
+    check_config(cfg)  # e.g. a replay buffer that several members cannot split
+    assert OmegaConf.missing_keys(cfg) == set() and cfg.algo.name == algo
+
+
 def test_tuned_settings_apply_to_their_pair_only():
     tuned = compose_config(["algo=dqn", "env=mountaincar"])
     assert (tuned.algo.gamma, tuned.env.truncation_is_terminal) == (1.0, True)
