@@ -1,6 +1,7 @@
 """Stable-Baselines3 on the same frames, one seed, for the PPO/SAC wall-time comparison (README
 "Learning: PPO and SAC"): RL Zoo's hyperparameters (hyperparams/ppo.yml, sac.yml) as the tuned
-configs here use them (no gSDE), one torch thread, then 100 deterministic episodes.
+configs here use them (no gSDE, except Zoo's SAC MountainCarContinuous, run as Zoo runs it), one
+torch thread, then 100 deterministic episodes.
 
     pip install -e ".[bench]"
     python benchmarks/sb3_reference.py ppo_cartpole ppo_pendulum sac_pendulum [--seed 0]
@@ -23,6 +24,11 @@ PAIRS = {  # name: (algo, env id, n_envs, frames, kwargs)
                      dict(n_steps=1024, gae_lambda=0.95, gamma=0.9, n_epochs=10, ent_coef=0.0, learning_rate=1e-3,
                           clip_range=0.2)),
     "sac_pendulum": ("sac", "Pendulum-v1", 1, 20_000, dict(learning_rate=1e-3)),
+    # Zoo's own recipe, gSDE included (the tuned config here replaces gSDE by OU noise), on this run's 100k frames.
+    "sac_mountaincar_continuous": ("sac", "MountainCarContinuous-v0", 1, 100_000,
+                                   dict(learning_rate=3e-4, buffer_size=50_000, batch_size=512, ent_coef=0.1,
+                                        train_freq=32, gradient_steps=32, gamma=0.9999, tau=0.01, learning_starts=0,
+                                        use_sde=True, policy_kwargs=dict(log_std_init=-3.67, net_arch=[64, 64]))),
     "ppo_lunarlander_continuous": ("ppo", "LunarLanderContinuous-v3", 16, 999_424,
                                    dict(n_steps=1024, batch_size=64, gae_lambda=0.98, gamma=0.999, n_epochs=4,
                                         ent_coef=0.01)),
