@@ -1,14 +1,17 @@
 # @package _global_
 # Applied to `algo=sac env=mountaincar_continuous`: RL Zoo's tuned SAC MountainCarContinuous-v0
 # (hyperparams/sac.yml: 50k steps, lr 3e-4, buffer 50k, batch 512, ent_coef 0.1, train_freq 32 with
-# gradient_steps 32, gamma 0.9999, tau 0.01, net_arch [64, 64]) without its gSDE, which TorchRL lacks:
+# gradient_steps 32, gamma 0.9999, tau 0.01, net_arch [64, 64]) without its gSDE, not wired here:
 # Ornstein-Uhlenbeck noise on the collected actions instead, as Zoo's TD3 recipe for this env
-# (hyperparams/td3.yml: noise_type ornstein-uhlenbeck, noise_std 0.5); 100k frames (issue 13's budget).
+# (hyperparams/td3.yml: noise_type ornstein-uhlenbeck, noise_std 0.5) but 30x faster (dt 0.3), which
+# reaches the flag in 92.5% of noise-only episodes against 8.8% (benchmarks/ou_noise_reach.py).
+# Zoo's 50k frames: 3 members at 97.5-97.7 (last weights too); run on to 100k, two members' last
+# weights fell to standing still (README "SAC on MountainCarContinuous").
 env:
   num_envs: 4
 
 trainer:
-  iterations: 3109      # 512 random warm-up frames + 3109 x 32 = 100k frames per member
+  iterations: 1547      # 512 random warm-up frames + 1547 x 32 = 50,016 frames per member
   eval_every: 100
   log_every: 25
   checkpoint_every: 500
@@ -32,4 +35,4 @@ algo:
   ou_noise:
     enabled: true
     sigma: 0.5
-    dt: 0.3             # not SB3's 0.01: see below
+    dt: 0.3             # not SB3's 0.01: see above
