@@ -2,10 +2,10 @@
 
     python benchmarks/ou_noise_reach.py [--episodes 400] [--sigma 0.5] [--theta 0.15]
 
-Acts with the noise alone (action = clip(noise, -1, 1), no policy) in Gymnasium's env, for
-Ornstein-Uhlenbeck noise with TorchRL's update (`OrnsteinUhlenbeckProcessModule`: noise += theta
-(0 - noise) dt + sigma sqrt(dt) N(0, 1), from 0 at each episode start) at several dt, and for uniform
-random actions (SAC's warm-up). A recipe's exploration must reach the flag before SAC can learn that
+Acts with the noise alone (a zero action plus the noise, clipped to [-1, 1]; no policy) in
+Gymnasium's env, for TorchRL's `OrnsteinUhlenbeckProcessModule` as `algo.ou_noise` builds it (noise +=
+theta (0 - noise) dt + sigma sqrt(dt) N(0, 1), from 0 at the episode start) at several dt, and for
+uniform random actions (SAC's warm-up). A recipe's exploration must reach the flag before SAC can learn that
 it pays; README "SAC on MountainCarContinuous" reads this table.
 """
 
@@ -15,6 +15,10 @@ import argparse
 
 import gymnasium as gym
 import numpy as np
+import torch
+from tensordict import TensorDict
+from torchrl.data import Bounded
+from torchrl.modules import OrnsteinUhlenbeckProcessModule
 
 
 def reach(make_action, episodes: int, seed: int) -> tuple[float, float | None]:
@@ -22,12 +26,14 @@ def reach(make_action, episodes: int, seed: int) -> tuple[float, float | None]:
     envs = gym.vector.SyncVectorEnv([lambda: gym.make("MountainCarContinuous-v0")] * episodes,
                                     autoreset_mode=gym.vector.AutoresetMode.SAME_STEP)
     envs.reset(seed=seed)
-    rng = np.random.default_rng(seed)
-    noise = np.zeros((episodes, 1))
-    reached_at = np.full(episodes, -1)
+    torch.manual_seed(seed)
+    state = TensorDict({"action": torch.zeros(episodes, 1), "is_init": torch.ones(episodes, 1, dtype=torch.bool)},
+                       [episodes])
+    reached_at = np.full(episodes, -1)  # each copy's first episode only
     for t in range(999):
-        noise, action = make_action(noise, rng)
-        _, _, terminated, truncated, _ = envs.step(action.astype(np.float32))
+        state = make_action(state.set("action", torch.zeros(episodes, 1)))
+        state["is_init"].fill_(False)
+        _, _, terminated, _, _ = envs.step(state["action"].numpy())
         reached_at[terminated & (reached_at < 0)] = t
         if (reached_at >= 0).all():
             break
@@ -45,14 +51,13 @@ def main() -> None:
     args = p.parse_args()
     print("| noise | correlation time (steps), 1 / (theta dt) | episodes reaching the flag | median step reached |")
     print("|---|---|---|---|")
+    spec = Bounded(-1.0, 1.0, (1,))
     for dt in (0.01, 0.03, 0.1, 0.3, 1.0):
-        def ou(noise, rng, dt=dt):
-            noise = noise + args.theta * (0 - noise) * dt + args.sigma * np.sqrt(dt) * rng.standard_normal(noise.shape)
-            return noise, np.clip(noise, -1, 1)
-        # Each episode is one env copy's first episode: copies that finished stop counting (reached_at).
+        ou = OrnsteinUhlenbeckProcessModule(spec, eps_init=1.0, eps_end=1.0, annealing_num_steps=1, theta=args.theta,
+                                            sigma=args.sigma, dt=dt)
         frac, median = reach(ou, args.episodes, args.seed)
         print(f"| OU, sigma {args.sigma}, dt {dt} | {1 / (args.theta * dt):.0f} | {frac:.1%} | {median} |")
-    frac, median = reach(lambda noise, rng: (noise, rng.uniform(-1, 1, noise.shape)), args.episodes, args.seed)
+    frac, median = reach(lambda td: td.set("action", torch.rand(td.shape[0], 1) * 2 - 1), args.episodes, args.seed)
     print(f"| uniform in [-1, 1] (the warm-up) | 0 | {frac:.1%} | {median} |")
 
 

@@ -4,7 +4,7 @@
 # gradient_steps 32, gamma 0.9999, tau 0.01, net_arch [64, 64]) without its gSDE, not wired here:
 # Ornstein-Uhlenbeck noise on the collected actions instead, as Zoo's TD3 recipe for this env
 # (hyperparams/td3.yml: noise_type ornstein-uhlenbeck, noise_std 0.5) but 30x faster (dt 0.3), which
-# reaches the flag in 92.5% of noise-only episodes against 8.8% (benchmarks/ou_noise_reach.py).
+# reaches the flag in 91.5% of noise-only episodes against 7.2% (benchmarks/ou_noise_reach.py).
 # Zoo's 50k frames: 3 members at 97.5-97.7 (last weights too); run on to 100k, two members' last
 # weights fell to standing still (README "SAC on MountainCarContinuous").
 env:

@@ -111,7 +111,8 @@ def make_agent(cfg: DictConfig, env: EnvBase, iterations: int, seeds: list[int] 
         # Temporally correlated exploration (SB3/Zoo's TD3 `noise_type: ornstein-uhlenbeck`, the same
         # theta/dt/sigma update) added to the sampled action, reset where InitTracker marks an episode
         # start; its state rides in the collector's tensordict (so checkpoints carry it), one row per
-        # env copy, so members draw disjoint noise. A stand-in for gSDE, which TorchRL lacks.
+        # env copy, so members draw disjoint noise. A stand-in for gSDE: TorchRL's gSDEModule keeps one
+        # sigma for all members and would have to feed the loss's distribution.
         x = cfg.ou_noise
         ou = OrnsteinUhlenbeckProcessModule(spec, eps_init=1.0, eps_end=1.0, annealing_num_steps=1,
                                             theta=x.theta, sigma=x.sigma, dt=x.dt, device=device)
