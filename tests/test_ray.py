@@ -14,6 +14,10 @@ from rlpipe.agent import CollectorFailed, ConfigError
 from rlpipe.config import check_config
 from rlpipe.envs import make_env
 
+# One test process at a time starts a local Ray (pyproject: --dist loadgroup): two Ray clusters on 2
+# cores, beside the other tests, slowed a Ray test from ~50 s to over 6 min.
+pytestmark = pytest.mark.xdist_group("ray")
+
 RAY = ["collector=ray", "collector.num_workers=2", "collector.num_cpus=2"]
 FEW = ["trainer.eval_every=10", "trainer.log_every=10", "trainer.checkpoint_every=10", "trainer.eval_episodes=2",
        "trainer.final_eval_episodes=2", "trainer.compile=false", "trainer.progress_bar=false"]
@@ -50,7 +54,7 @@ def test_ray_workers_train_a_few_iterations(tmp_path, algo, workers):
     pytest.importorskip("ray")
     args = ["algo=a2c", "env=cartpole", "env.num_envs=2", "algo.num_steps=8"] if algo == "a2c" else [*SMALL]
     result = run_train([*args, *RAY, f"collector.num_workers={workers}", "trainer.iterations=20", *FEW,
-                        f"hydra.run.dir={tmp_path}/run"], cwd=tmp_path, timeout=240)
+                        f"hydra.run.dir={tmp_path}/run"], cwd=tmp_path, timeout=600)
     assert result.returncode == 0, result.stderr[-3000:]
     summary = json.loads((tmp_path / "run" / "summary.json").read_text())
     per_iteration = workers * 2 * 8 if algo == "a2c" else workers * 4  # workers x copies x steps; DQN: x 4 frames

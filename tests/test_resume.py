@@ -7,6 +7,7 @@ import errno
 import json
 import os
 import random
+import shutil
 import signal
 import subprocess
 import sys
@@ -156,7 +157,9 @@ def test_resumed_run_ends_exactly_like_an_uninterrupted_one(tmp_path, overrides)
             "trainer.log_every=20"]
     cfg = compose_config([*base, *overrides])
     whole = train(cfg, tmp_path / "whole")
-    train(cfg, tmp_path / "cut")
+    # The same seed gives the same run (test_train.py::test_same_seed_same_numbers): its copy stands
+    # for a second run, killed after its first checkpoint, at a third of the cost.
+    shutil.copytree(tmp_path / "whole", tmp_path / "cut")
     checkpoints = sorted((tmp_path / "cut" / "checkpoints").glob("iter_*.pt"))
     for later in checkpoints[1:]:  # as if it had been killed after the first checkpoint it kept
         later.unlink()

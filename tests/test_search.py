@@ -131,6 +131,7 @@ def test_a_sigterm_stops_every_trial_process_and_a_resume_reruns_the_interrupted
         assert rerun[number].params == params and rerun[number].state.is_finished()
 
 
+@pytest.mark.xdist_group("ray")  # with test_ray.py's: one local Ray at a time
 def test_the_ray_backend_runs_the_same_search_on_a_local_ray(tmp_path):
     result = search(["search.n_trials=2", "search.backend=ray", f"search.dir={tmp_path}/s"], cwd=tmp_path)
     assert result.returncode == 0, result.stderr[-3000:]

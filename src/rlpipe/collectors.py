@@ -8,9 +8,12 @@ worker process), so `collector.num_workers=N` needs this small switch to work fr
 from __future__ import annotations
 
 import os
+from datetime import timedelta
 from typing import Any
 
 from torchrl.collectors import Collector, MultiSyncCollector
+
+RAY_CONNECT_TIMEOUT_S = 600  # the Ray workers' time to join TorchRL's weight-sync store (make_ray_collector)
 
 
 def make_collector(*, num_workers: int = 1, in_process: dict[str, Any], workers: dict[str, Any],
@@ -32,7 +35,12 @@ def make_ray_collector(*, num_workers: int, ray_address: str | None, num_cpus: i
     Starts a local Ray with `num_cpus` CPUs (default: this machine's), or joins the cluster at
     `ray_address` ("auto": the running one)."""
     from torchrl.collectors.distributed import RayCollector
+    from torchrl.weight_update import _ray as ray_weight_sync
 
+    # TorchRL waits a fixed 60 s for every worker to join the weight-sync store; on a loaded machine
+    # starting the actors takes longer (measured: two Ray runs beside two other jobs on 2 cores failed
+    # with "DistStoreError: wait timeout after 60000ms"). TorchRL has no option for it.
+    ray_weight_sync._DIST_TIMEOUT = max(ray_weight_sync._DIST_TIMEOUT, timedelta(seconds=RAY_CONNECT_TIMEOUT_S))
     if ray_address:
         init = {"address": ray_address}
         per_worker = cpus_per_worker or 1.0
