@@ -32,6 +32,7 @@ trainer:               # rlpipe/trainer.py
   checkpoint_every: 10000
   keep_checkpoints: 3
   compile: true        # torch.compile the update step (~25 s once; about 2x faster updates here)
+  compile_options: {}  # its inductor options, nested: {cpp: {simdlen: 1}}, or +trainer.compile_options.cpp.simdlen=1
   torch_threads: 1     # small networks: one thread per run is fastest and lets runs share cores
   progress_bar: true
   video_every: null    # iterations between filmed evaluation episodes (<run>/videos/); null: none

@@ -168,3 +168,24 @@ def test_added_keys_that_nothing_reads_are_refused(tmp_path, override):
 
     with pytest.raises(ConfigError, match=r"is not a setting of this config"):
         train(compose_config([*SMALL, override]), tmp_path / "run")
+
+
+def test_an_unknown_compile_option_is_refused_before_anything_runs(tmp_path):
+    from rlpipe.trainer import train
+
+    with pytest.raises(ConfigError, match=r"trainer.compile_options.cpp.simd_len is not a torch.compile"):
+        train(compose_config([*SMALL, "+trainer.compile_options.cpp.simd_len=1"]), tmp_path / "run")
+    assert not (tmp_path / "run").exists()
+
+
+def test_compile_options_reach_torch_compile_as_dotted_inductor_keys(tmp_path, monkeypatch):
+    import torch
+
+    from rlpipe.trainer import setup
+
+    seen = []
+    monkeypatch.setattr(torch, "compile", lambda fn, **kwargs: seen.append(kwargs) or fn)
+    run = setup(compose_config([*SMALL, "trainer.compile=true", "+trainer.compile_options.cpp.simdlen=1"]),
+                tmp_path / "run", resume=False, member_seeds=None)
+    run.collector.shutdown()
+    assert seen == [{"options": {"cpp.simdlen": 1}}]

@@ -47,6 +47,27 @@ def check_device(name: str) -> None:
         raise ConfigError(f"device={name}: only cpu and cuda are supported")
 
 
+def compile_options(options: dict) -> dict:
+    """`trainer.compile_options` as `torch.compile(options=...)` takes them: nested keys joined by dots
+    (`+trainer.compile_options.cpp.simdlen=1` composes as {cpp: {simdlen: 1}}), each an inductor
+    config key; an unknown one is refused here, before anything is built, not at the first update."""
+    import torch
+    import torch._inductor.config as inductor
+
+    def flat(tree: dict, prefix: str = "") -> dict:
+        out = {}
+        for key, value in tree.items():
+            out.update(flat(value, f"{prefix}{key}.") if isinstance(value, dict) else {f"{prefix}{key}": value})
+        return out
+
+    options = flat(options)
+    unknown = [k for k in options if k not in inductor._config]
+    if unknown:
+        raise ConfigError(f"trainer.compile_options.{unknown[0]} is not a torch.compile (inductor) option "
+                          f"of torch {torch.__version__}")
+    return options
+
+
 def _non_finite(tree, prefix: str = ""):
     """The first key holding a NaN or infinite float, or None."""
     for key, value in (tree.items() if isinstance(tree, dict) else enumerate(tree)):
@@ -88,6 +109,7 @@ def check_config(cfg: DictConfig) -> None:
     _need(env.get("backend", "gymnasium") in ("torch", "gymnasium"), "env.backend", env.get("backend"),
           "torch or gymnasium")
     check_device(cfg.get("device", "cpu"))
+    compile_options(OmegaConf.to_container(t.get("compile_options", {})))
     _need(int(cfg.get("num_seeds", 1)) >= 1, "num_seeds", cfg.get("num_seeds"), "an integer >= 1")
     if "ray_address" in cfg.collector and importlib.util.find_spec("ray") is None:
         raise ConfigError('collector=ray needs Ray, an optional extra: pip install -e ".[ray]"')

@@ -28,6 +28,7 @@ class TrainerConfig:
     checkpoint_every: int = 10_000
     keep_checkpoints: int = 3
     compile: bool = True
+    compile_options: dict[str, Any] = field(default_factory=dict)  # torch.compile's inductor options
     torch_threads: int = 1
     progress_bar: bool = True
     video_every: int | None = None

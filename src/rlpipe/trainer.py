@@ -41,7 +41,7 @@ from rlpipe.agent import (
     TrainingInterrupted,
     TrainingStopped,
 )
-from rlpipe.config import check_config
+from rlpipe.config import check_config, compile_options
 from rlpipe.envs import make_env
 from rlpipe.evaluation import episode_returns, random_policy
 from rlpipe.members import (
@@ -64,9 +64,10 @@ from rlpipe.run_outputs import (
 from rlpipe.video import record_episodes
 
 
-def make_update(agent: Agent, compile: bool):
+def make_update(agent: Agent, compile: bool, compile_options: dict | None = None):
     """One gradient step on a batch. Each member minimises the sum of the loss module's `loss*`
-    terms, each reduced to that member's mean; the step returns the members' losses ([K])."""
+    terms, each reduced to that member's mean; the step returns the members' losses ([K]).
+    `compile_options`: inductor options for the compiled loss (rlpipe.config.compile_options)."""
     named = list(agent.loss.named_parameters())
     params, dims = [p for _, p in named], [agent.member_dim(name) for name, _ in named]
     members = agent.members
@@ -79,7 +80,7 @@ def make_update(agent: Agent, compile: bool):
     # and through AOTAutograd its backward) is compiled. Only the loss: Dynamo will not trace
     # `Optimizer.zero_grad`, and compiling the whole step split it into three graphs (measured for
     # the DQN defaults: 1.01 ms per step whole, 0.75 ms loss-only with the algorithms' fused Adam).
-    forward = torch.compile(member_losses) if compile else member_losses
+    forward = torch.compile(member_losses, options=compile_options or None) if compile else member_losses
 
     def update(batch):
         loss = forward(batch)
@@ -345,8 +346,8 @@ def setup(cfg: DictConfig, run_dir: Path, resume: bool, member_seeds: list[int] 
         total_frames=warmup_frames + t.iterations * frames_per_batch - done_frames,
         init_random_frames=max(0, warmup_frames - done_frames), postproc=postproc,
     )
-    run = Run(cfg, t, run_dir, agent, collector, eval_env, members, make_update(agent, t.compile and agent.compilable),
-              warmup_frames, on_evaluate=on_evaluate)
+    update = make_update(agent, t.compile and agent.compilable, compile_options(t.compile_options))
+    run = Run(cfg, t, run_dir, agent, collector, eval_env, members, update, warmup_frames, on_evaluate=on_evaluate)
     RUN_LOG.info(f"{'resuming' if resume else 'training'} algo={cfg.algo.name} on {cfg.env.name} "
                  f"({cfg.env.get('backend', 'gymnasium')} backend), seeds {seeds}, {t.iterations} iterations of "
                  f"{frames_per_batch // len(seeds)} frames per member, device {device}, in {run_dir}")
