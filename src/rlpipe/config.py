@@ -52,7 +52,7 @@ def compile_options(options: dict) -> dict:
     (`+trainer.compile_options.cpp.simdlen=1` composes as {cpp: {simdlen: 1}}), each an inductor
     config key; an unknown one is refused here, before anything is built, not at the first update."""
     import torch
-    import torch._inductor.config as inductor
+    import torch._inductor
 
     def flat(tree: dict, prefix: str = "") -> dict:
         out = {}
@@ -61,7 +61,8 @@ def compile_options(options: dict) -> dict:
         return out
 
     options = flat(options)
-    unknown = [k for k in options if k not in inductor._config]
+    known = set(torch._inductor.list_options())
+    unknown = [k for k in options if k not in known]
     if unknown:
         raise ConfigError(f"trainer.compile_options.{unknown[0]} is not a torch.compile (inductor) option "
                           f"of torch {torch.__version__}")
