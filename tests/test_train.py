@@ -141,8 +141,8 @@ def test_a_nan_loss_stops_the_run_and_keeps_the_last_good_checkpoint(tmp_path, m
     real = trainer.make_update
     calls = {"n": 0}
 
-    def poisoned(agent, compile):
-        update = real(agent, compile)
+    def poisoned(*args, **kwargs):
+        update = real(*args, **kwargs)
 
         def step(batch):
             calls["n"] += 1
