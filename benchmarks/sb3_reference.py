@@ -32,6 +32,13 @@ PAIRS = {  # name: (algo, env id, n_envs, frames, kwargs)
     "ppo_lunarlander_continuous": ("ppo", "LunarLanderContinuous-v3", 16, 999_424,
                                    dict(n_steps=1024, batch_size=64, gae_lambda=0.98, gamma=0.999, n_epochs=4,
                                         ent_coef=0.01)),
+    "ppo_lunarlander": ("ppo", "LunarLander-v3", 16, 999_424,
+                        dict(n_steps=1024, batch_size=64, gae_lambda=0.98, gamma=0.999, n_epochs=4, ent_coef=0.01)),
+    # The tuned config's cut of Zoo's recipe: 64-64 networks, a 200k buffer, 300k frames (lr linear to 0 over them).
+    "sac_lunarlander_continuous": ("sac", "LunarLanderContinuous-v3", 1, 300_000,
+                                   dict(learning_rate=lambda p: 7.3e-4 * p, buffer_size=200_000, batch_size=256,
+                                        gamma=0.99, tau=0.01, learning_starts=10_000,
+                                        policy_kwargs=dict(net_arch=[64, 64]))),
 }
 
 
