@@ -24,7 +24,8 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIGS = [
-    "algo=sac env=lunarlander_continuous num_seeds=3 algo.init_random_frames=2000",
+    # The tuned config sets cpp.simdlen=1 itself: removed here, so that the variants compare.
+    "algo=sac env=lunarlander_continuous num_seeds=3 algo.init_random_frames=2000 ~trainer.compile_options.cpp",
     "algo=sac env=pendulum num_seeds=3",
     "algo=ppo env=lunarlander_continuous num_seeds=3",
     "algo=dqn env=mountaincar",
