@@ -79,6 +79,21 @@ def _a2c_segments(members, per_member, obs, actions):
     return data
 
 
+def _recurrent_segments(members, per_member, obs, actions, hidden=16):
+    """A2C segments for a recurrent actor: each segment's stored cell state (both LSTM keys and the
+    GRU's), and episode starts inside the segments as well as at their first steps."""
+    data = _a2c_segments(members, per_member, obs, max(actions, 1))
+    g = torch.Generator().manual_seed(11)
+    if not actions:  # continuous (LunarLanderContinuous: 2 dims in [-1, 1])
+        data["action"] = torch.rand(*data.shape, 2, generator=g) * 2 - 1
+    is_init = torch.rand(*data.shape, 1, generator=g) < 0.15
+    is_init[:, 0] = True
+    data["is_init"] = is_init
+    for key in ("recurrent_state_h", "recurrent_state_c", "recurrent_state"):
+        data[key] = torch.randn(*data.shape, 1, hidden, generator=g) * ~is_init.unsqueeze(-1)
+    return data
+
+
 def _ppo_rows(members, per_member, obs, actions):
     """Fresh-batch rows as PPO's minibatches hold them: with the log-probabilities the collector
     sampled with, and GAE's advantages, value targets and values."""
@@ -124,6 +139,10 @@ def fixed_noise(monkeypatch):
       "algo.q_network.dueling=true"], _dqn_rows),
     (["algo=dqn", "env=cartpole", "algo.q_network.noisy=true"], _dqn_rows),  # each member's own weight noise
     (["algo=a2c", "env=cartpole", "algo.max_grad_norm=0.05", "env.num_envs=2"], _a2c_segments),
+    (["algo=a2c", "env=cartpole", "algo.actor.network=lstm", "algo.actor.num_cells=[16,8]", "env.num_envs=2",
+      "algo.max_grad_norm=0.05"], _recurrent_segments),
+    (["algo=a2c", "env=lunarlander_continuous", "algo.actor.network=gru", "algo.actor.num_cells=[16]",
+      "env.num_envs=2"], _recurrent_segments),
     (["algo=ppo", "env=cartpole", "algo.max_grad_norm=0.05", "algo.clip_value=0.2"], _ppo_rows),
     (["algo=ppo", "env=pendulum", "algo.actor.scale=parameter"], _ppo_continuous_rows),
     (["algo=sac", "env=pendulum", "algo.max_grad_norm=0.5", "algo.actor.num_cells=[16]",
@@ -191,8 +210,10 @@ SAC_SMALL = [*_BASE, "algo=sac", "env=pendulum", "trainer.iterations=40", "train
 
 
 @pytest.mark.parametrize("overrides",
-                         [SMALL, A2C_SMALL, PPO_SMALL, SAC_SMALL, [*SAC_SMALL, "algo.ou_noise.enabled=true"]],
-                         ids=["dqn", "a2c", "ppo", "sac", "sac_ou_noise"])
+                         [SMALL, A2C_SMALL, [*A2C_SMALL, "algo.actor.network=lstm", "algo.actor.num_cells=[16,8]",
+                           "env.max_episode_steps=50"],  # short episodes: the recurrent cell steps slowly
+                          PPO_SMALL, SAC_SMALL, [*SAC_SMALL, "algo.ou_noise.enabled=true"]],
+                         ids=["dqn", "a2c", "a2c_lstm", "ppo", "sac", "sac_ou_noise"])
 def test_changing_one_members_seed_leaves_the_others_rows_unchanged(tmp_path, overrides):
     cfg = compose_config(overrides)
     train(cfg, tmp_path / "a", member_seeds=[0, 1, 2])
@@ -239,9 +260,13 @@ def test_a_several_seed_run_leaves_a_complete_run_dir_per_member(tmp_path):
     assert plot.returncode == 0 and (run / "training_curves.png").is_file(), plot.stderr
 
 
-def test_a_several_seed_run_resumes_exactly(tmp_path):
-    base = [*SMALL, "num_seeds=2", "trainer.iterations=160", "trainer.checkpoint_every=40", "trainer.eval_every=40",
-            "trainer.log_every=20"]
+@pytest.mark.parametrize("base", [
+    [*SMALL, "num_seeds=2", "trainer.iterations=160", "trainer.checkpoint_every=40", "trainer.eval_every=40",
+     "trainer.log_every=20"],
+    [*A2C_SMALL, "algo.actor.network=gru", "algo.actor.num_cells=[16,8]", "env.max_episode_steps=50", "num_seeds=2",
+     "trainer.iterations=24", "trainer.checkpoint_every=8", "trainer.eval_every=8", "trainer.log_every=4"],
+], ids=["dqn", "a2c_gru"])
+def test_a_several_seed_run_resumes_exactly(tmp_path, base):
     cfg = compose_config(base)
     train(cfg, tmp_path / "whole")
     train(cfg, tmp_path / "cut")
@@ -280,8 +305,6 @@ def test_several_seeds_with_worker_processes(tmp_path, overrides):
 def test_several_seeds_refuse_what_they_cannot_do_in_one_line(tmp_path):
     from rlpipe.agent import ConfigError
 
-    with pytest.raises(ConfigError, match="algo.actor.network=gru trains one seed per process"):
-        train(compose_config([*A2C_SMALL, "num_seeds=2", "algo.actor.network=gru"]), tmp_path / "b")
     with pytest.raises(ConfigError, match="num_seeds=0"):
         train(compose_config([*SMALL, "num_seeds=0"]), tmp_path / "c")
 
@@ -296,3 +319,53 @@ def test_first_layer_l2_decays_the_stacked_first_layer():
     assert decayed["params"] == [first.weight] and decayed["weight_decay"] == 0.02
     assert all(p is not first.weight for p in rest["params"])
     assert len(rest["params"]) == len(list(actor.parameters())) - 1
+
+
+@pytest.mark.parametrize("network", ["gru", "lstm"])
+def test_stacked_recurrent_members_carry_their_own_state_through_the_collector(network):
+    """Each member's cell state is reset at its own episode starts and carried otherwise, and the
+    loss's recurrent mode reproduces the log-probabilities every member sampled with."""
+    from torchrl.collectors import Collector
+    from torchrl.modules import set_recurrent_mode
+
+    from rlpipe.algos.a2c import make_agent
+    from rlpipe.members import StackedRecurrent
+
+    cfg = compose_config(["algo=a2c", "env=cartpole", "env.num_envs=2", f"algo.actor.network={network}",
+                          "algo.actor.num_cells=[16,8]"])
+    seeds = [0, 1]
+    agent = make_agent(cfg.algo, make_env(cfg.env, train=True, seed=0), iterations=10, seeds=seeds)
+    assert any(isinstance(m, StackedRecurrent) for m in agent.policy.modules())
+    env = make_env(cfg.env, train=True, seed=seeds, policy_transforms=agent.env_transforms)
+    collector = Collector(env, agent.collect_policy, frames_per_batch=4 * 100, total_frames=400)
+    batch = next(iter(collector))
+    collector.shutdown()
+    assert batch.shape == (4, 100)
+    is_init = batch["is_init"].squeeze(-1)
+    assert is_init[:, 0].all() and is_init[:, 1:].any(), "CartPole episodes under a fresh policy end within 100 steps"
+    key = "recurrent_state" if network == "gru" else "recurrent_state_h"
+    assert (batch[key][is_init] == 0).all()
+    carried = ~is_init[:, 1:]
+    torch.testing.assert_close(batch[key][:, 1:][carried], batch["next", key][:, :-1][carried])
+    with torch.no_grad(), set_recurrent_mode(True):
+        log_prob = agent.loss.actor_network.get_dist(batch.clone()).log_prob(batch["action"])
+    torch.testing.assert_close(log_prob, batch["action_log_prob"], rtol=1e-4, atol=1e-5)
+    # Member 1's rows, run through a one-seed actor holding member 1's weights: the same log-probabilities.
+    torch.manual_seed(1)
+    solo = make_agent(cfg.algo, make_env(cfg.env, train=True, seed=1), iterations=10)
+    solo.policy.load_state_dict(member_state_dict(agent.policy, 1))
+    with torch.no_grad(), set_recurrent_mode(True):
+        own = solo.loss.actor_network.get_dist(batch[2:].clone()).log_prob(batch["action"][2:])
+    torch.testing.assert_close(own, batch["action_log_prob"][2:], rtol=1e-4, atol=1e-5)
+
+
+def test_first_layer_l2_decays_the_stacked_recurrent_input_weights():
+    from rlpipe.members import StackedRNNParameters
+    from rlpipe.policies import first_layer_l2
+
+    _, _, stacked, _ = _agents(["algo=a2c", "env=cartpole", "algo.actor.network=lstm", "algo.actor.l2=0.01"],
+                               seeds=[0, 1])
+    decayed, rest = first_layer_l2(stacked.policy, 0.01)
+    cell = next(m for m in stacked.policy.modules() if isinstance(m, StackedRNNParameters))
+    assert decayed["params"] == [cell.weight_ih_l0] and cell.weight_ih_l0.shape[0] == 2
+    assert len(rest["params"]) == len(list(stacked.policy.parameters())) - 1

@@ -20,12 +20,14 @@ from collections.abc import Callable
 from typing import Any
 
 import torch
+from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModuleBase
 from torch import nn
+from torch.func import functional_call
 from torchrl.data.replay_buffers.samplers import Sampler
 from torchrl.envs import ExplorationType
 from torchrl.envs.utils import exploration_type
-from torchrl.modules import NoisyLinear
+from torchrl.modules import GRUModule, LSTMModule, NoisyLinear
 
 
 def member_affine(x: torch.Tensor, weight: torch.Tensor, bias: torch.Tensor) -> torch.Tensor:
@@ -93,6 +95,50 @@ class StackedNoisyLinear(nn.Module):
         return member_affine(x, weight, bias)
 
 
+class StackedRNNParameters(nn.Module):
+    """The K members' `nn.LSTM` / `nn.GRU` parameters, stacked [K, ...] under the cell's own names
+    (weight_ih_l0, ...): member k's slices are that cell's state dict."""
+
+
+class StackedRecurrent(TensorDictModuleBase):
+    """K independent TorchRL `LSTMModule`s or `GRUModule`s (a recurrent actor's cell). Each member's
+    rows of the member-major batch run through one template cell called with that member's
+    parameter slices (`torch.func.functional_call`), so every member computes exactly what its own
+    cell would: its hidden states, its resets at episode starts, and TorchRL's recurrent mode.
+
+    A loop over the members, not one batched kernel: `nn.LSTM`/`nn.GRU` take no stacked weights,
+    and in recurrent mode TorchRL splits each row at its episode starts and packs the pieces, which
+    in one call would put members' rows side by side in a single RNN. K cell calls per forward."""
+
+    def __init__(self, cells: list[LSTMModule | GRUModule]):
+        super().__init__()
+        template = cells[0]
+        self.rnn_name = "lstm" if isinstance(template, LSTMModule) else "gru"
+        self.members = len(cells)
+        self.in_keys, self.out_keys = list(template.in_keys), list(template.out_keys)
+        stacked = StackedRNNParameters()
+        for name, _ in getattr(template, self.rnn_name).named_parameters():
+            setattr(stacked, name, nn.Parameter(torch.stack([getattr(getattr(c, self.rnn_name), name).detach()
+                                                             for c in cells])))
+        setattr(self, self.rnn_name, stacked)  # state-dict keys: the one-seed cell's ("lstm.weight_ih_l0")
+        self.member_parameters = tuple(f"{self.rnn_name}.{name}" for name, _ in stacked.named_parameters())
+        # Not a submodule: it only lends its structure (its own weights are replaced in every call).
+        object.__setattr__(self, "template", template)
+
+    def make_tensordict_primer(self):
+        return self.template.make_tensordict_primer()
+
+    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
+        if tensordict.shape[0] % self.members:
+            raise ValueError(f"a member-major batch of {self.members} members, got batch size {tensordict.shape}")
+        stacked = dict(getattr(self, self.rnn_name).named_parameters())
+        outs = []
+        for k, rows in enumerate(tensordict.chunk(self.members, 0)):
+            params = {f"{self.rnn_name}.{name}": p[k] for name, p in stacked.items()}
+            outs.append(functional_call(self.template, params, (rows,)).select(*self.out_keys))
+        return tensordict.update(torch.cat(outs, 0))
+
+
 class MemberMajorSequential(nn.Sequential):
     """A stacked `nn.Sequential` (an MLP): its input is viewed as [K, M, in] once and its output
     back once, so the layers inside chain 3-D batched matmuls. (With a view per layer instead,
@@ -116,8 +162,8 @@ def _stack_layers(modules: list[nn.Module]) -> nn.Module:
         return StackedNoisyLinear(modules)
     if isinstance(first, nn.Linear):
         return StackedLinear(modules)
-    if isinstance(first, nn.RNNBase):
-        raise NotImplementedError("recurrent layers have no stacked form yet")
+    if isinstance(first, nn.RNNBase):  # TorchRL's LSTMModule/GRUModule stack as a whole (StackedRecurrent)
+        raise NotImplementedError("a bare recurrent layer has no stacked form")
     if any(True for _ in first.parameters(recurse=False)):
         raise NotImplementedError(f"{type(first).__name__} has parameters of its own and no stacked form")
     for name, _ in first.named_children():
@@ -134,6 +180,8 @@ def stack_members(modules: list[nn.Module]) -> nn.Module:
     if len(modules) == 1:
         return modules[0]
     first = modules[0]
+    if isinstance(first, LSTMModule | GRUModule):
+        return StackedRecurrent(modules)
     if isinstance(first, TensorDictModuleBase | nn.ModuleDict | nn.ModuleList):
         for name, _ in first.named_children():
             setattr(first, name, stack_members([getattr(m, name) for m in modules]))

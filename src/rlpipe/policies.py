@@ -22,7 +22,7 @@ from torchrl.modules import (
 
 from rlpipe.agent import ConfigError
 from rlpipe.envs import is_discrete, observation_size
-from rlpipe.members import StackedLinear, build_members
+from rlpipe.members import StackedLinear, StackedRecurrent, StackedRNNParameters, build_members
 from rlpipe.networks import ACTIVATIONS, mlp, trunk
 
 
@@ -150,12 +150,13 @@ def first_layer_l2(module: nn.Module, l2: float) -> list[dict]:
     params = [p for p in module.parameters() if p.requires_grad]
     if l2 == 0:
         return [{"params": params}]
-    first = next(m for m in module.modules() if isinstance(m, nn.Linear | StackedLinear | nn.LSTM | nn.GRU))
+    first = next(m for m in module.modules()
+                 if isinstance(m, nn.Linear | StackedLinear | nn.LSTM | nn.GRU | StackedRNNParameters))
     decayed = [first.weight] if isinstance(first, nn.Linear | StackedLinear) else [first.weight_ih_l0]
     rest = [p for p in params if all(p is not d for d in decayed)]
     return [{"params": decayed, "weight_decay": 2 * l2}, {"params": rest}]
 
 
 def recurrent_env_transforms(actor: ProbabilisticActor) -> list:
-    cell = next(m for m in actor.modules() if isinstance(m, tuple(RECURRENT.values())))
+    cell = next(m for m in actor.modules() if isinstance(m, (*RECURRENT.values(), StackedRecurrent)))
     return [InitTracker(), cell.make_tensordict_primer()]

@@ -12,7 +12,7 @@ from torchrl.envs import EnvBase
 from torchrl.modules import set_recurrent_mode
 from torchrl.objectives import A2CLoss, ValueEstimators
 
-from rlpipe.agent import Agent, ConfigError
+from rlpipe.agent import Agent
 from rlpipe.policies import RECURRENT, actor_critic, first_layer_l2, recurrent_env_transforms
 
 
@@ -43,10 +43,6 @@ def make_agent(cfg: DictConfig, env: EnvBase, iterations: int, seeds: list[int] 
     one member's training env. Networks are initialised on the CPU, then moved to `device`."""
     recurrent = cfg.actor.network in RECURRENT
     members = 1 if seeds is None else len(seeds)
-    if recurrent and members > 1:
-        raise ConfigError(f"algo.actor.network={cfg.actor.network} trains one seed per process for now: "
-                          f"num_seeds={members} needs algo.actor.network=mlp")
-
     actor, critic = actor_critic(cfg, env, seeds)
 
     # Unreduced: the trainer takes each member's mean (rlpipe.members.member_loss).
