@@ -10,6 +10,7 @@ import sys
 import pytest
 import torch
 from tensordict import TensorDict
+from torch import nn
 
 from conftest import ROOT, SMALL, compose_config
 from rlpipe.envs import make_env
@@ -369,3 +370,29 @@ def test_first_layer_l2_decays_the_stacked_recurrent_input_weights():
     cell = next(m for m in stacked.policy.modules() if isinstance(m, StackedRNNParameters))
     assert decayed["params"] == [cell.weight_ih_l0] and cell.weight_ih_l0.shape[0] == 2
     assert len(rest["params"]) == len(list(stacked.policy.parameters())) - 1
+
+
+@pytest.mark.parametrize("kind", ["gru", "lstm"])
+def test_members_rnn_step_computes_each_members_own_torch_rnn(kind):
+    """The stacked cells' batched steps: member k's rows, several steps and two layers, give what
+    member k's own `nn.GRU`/`nn.LSTM` gives."""
+    from rlpipe.members import MembersRNNStep, StackedRNNParameters
+
+    members, rows, steps = 3, 4, 5
+    torch.manual_seed(0)
+    rnns = [getattr(nn, kind.upper())(6, 8, num_layers=2, batch_first=True) for _ in range(members)]
+    weights = StackedRNNParameters()
+    for name, _ in rnns[0].named_parameters():
+        setattr(weights, name, nn.Parameter(torch.stack([getattr(r, name).detach() for r in rnns])))
+    step = MembersRNNStep(weights, kind, num_layers=2)
+    x = torch.randn(members * rows, steps, 6)
+    h = torch.randn(2, members * rows, 8)
+    hx = (h, torch.randn_like(h)) if kind == "lstm" else h
+    y, out = step(x, hx)
+    for k, rnn in enumerate(rnns):
+        mine = slice(k * rows, (k + 1) * rows)
+        own_hx = (hx[0][:, mine], hx[1][:, mine]) if kind == "lstm" else hx[:, mine]
+        own_y, own_out = rnn(x[mine], own_hx)
+        torch.testing.assert_close(y[mine], own_y, rtol=1e-5, atol=1e-6)
+        for a, b in zip(out if kind == "lstm" else (out,), own_out if kind == "lstm" else (own_out,), strict=True):
+            torch.testing.assert_close(a[:, mine], b, rtol=1e-5, atol=1e-6)

@@ -16,6 +16,7 @@ as before the seed dimension existed.
 
 from __future__ import annotations
 
+import copy
 from collections.abc import Callable
 from typing import Any
 
@@ -100,15 +101,66 @@ class StackedRNNParameters(nn.Module):
     (weight_ih_l0, ...): member k's slices are that cell's state dict."""
 
 
-class StackedRecurrent(TensorDictModuleBase):
-    """K independent TorchRL `LSTMModule`s or `GRUModule`s (a recurrent actor's cell). Each member's
-    rows of the member-major batch run through one template cell called with that member's
-    parameter slices (`torch.func.functional_call`), so every member computes exactly what its own
-    cell would: its hidden states, its resets at episode starts, and TorchRL's recurrent mode.
+class MembersRNNStep(nn.Module):
+    """What `nn.LSTM`/`nn.GRU` compute (batch first, PyTorch's gate order and equations), for K
+    members at once from their stacked weights: one `baddbmm` per gate matrix and layer. Used
+    for the cell's single steps (collection, evaluation), where the rows need no splitting."""
 
-    A loop over the members, not one batched kernel: `nn.LSTM`/`nn.GRU` take no stacked weights,
-    and in recurrent mode TorchRL splits each row at its episode starts and packs the pieces, which
-    in one call would put members' rows side by side in a single RNN. K cell calls per forward."""
+    def __init__(self, weights: StackedRNNParameters, kind: str, num_layers: int):
+        super().__init__()
+        self.kind, self.num_layers = kind, num_layers
+        object.__setattr__(self, "weights", weights)  # read at every call: the trainer's current weights
+
+    def _layer(self, x, h, c, layer):  # x [K, M, in], h and c [K, M, H]
+        w = self.weights
+
+        def affine(inp, kind):
+            bias = getattr(w, f"bias_{kind}_l{layer}", None)
+            weight = getattr(w, f"weight_{kind}_l{layer}").transpose(1, 2)
+            return torch.bmm(inp, weight) if bias is None else torch.baddbmm(bias.unsqueeze(1), inp, weight)
+
+        gates_x, gates_h = affine(x, "ih"), affine(h, "hh")
+        if self.kind == "gru":
+            r_x, z_x, n_x = gates_x.chunk(3, -1)
+            r_h, z_h, n_h = gates_h.chunk(3, -1)
+            r, z = torch.sigmoid(r_x + r_h), torch.sigmoid(z_x + z_h)
+            n = torch.tanh(n_x + r * n_h)
+            return (1 - z) * n + z * h, None
+        i, f, g, o = (gates_x + gates_h).chunk(4, -1)
+        c = torch.sigmoid(f) * c + torch.sigmoid(i) * torch.tanh(g)
+        return torch.sigmoid(o) * torch.tanh(c), c
+
+    def forward(self, input, hx):  # input [K * M, T, in]; hx: [layers, K * M, H] (a pair for the LSTM)
+        members = self.weights.weight_ih_l0.shape[0]
+        h_all, c_all = hx if self.kind == "lstm" else (hx, None)
+        h = [x.reshape(members, -1, x.shape[-1]) for x in h_all.unbind(0)]
+        c = [x.reshape(members, -1, x.shape[-1]) for x in c_all.unbind(0)] if c_all is not None else [None] * len(h)
+        x_steps = input.reshape(members, -1, *input.shape[1:]).unbind(2)
+        outputs = []
+        for x in x_steps:
+            for layer in range(self.num_layers):
+                h[layer], c[layer] = self._layer(x, h[layer], c[layer], layer)
+                x = h[layer]
+            outputs.append(x)
+        y = torch.stack(outputs, 2).reshape(input.shape[0], input.shape[1], -1)
+        h_out = torch.stack([x.reshape(-1, x.shape[-1]) for x in h])
+        if self.kind == "gru":
+            return y, h_out
+        return y, (h_out, torch.stack([x.reshape(-1, x.shape[-1]) for x in c]))
+
+
+class StackedRecurrent(TensorDictModuleBase):
+    """K independent TorchRL `LSTMModule`s or `GRUModule`s (a recurrent actor's cell), their
+    weights stacked [K, ...] under the cell's own names.
+
+    - Single steps (collection, evaluation): one call of a copy of the cell whose `nn.LSTM`/`nn.GRU`
+      is `MembersRNNStep`, every member's rows with its own weights in batched matmuls.
+    - TorchRL's recurrent mode (the loss re-running segments): each member's rows through the cell
+      with that member's weight slices (`torch.func.functional_call`), one member after another.
+      There TorchRL splits each row at its episode starts and packs the pieces into one
+      `nn.LSTM`/`nn.GRU` call, which takes no stacked weights and would mix members' rows.
+    Either way each member computes what its own cell would: its hidden states, its resets at
+    episode starts. (The steps' matmuls are not `nn.GRU`'s kernel: equal to float rounding.)"""
 
     def __init__(self, cells: list[LSTMModule | GRUModule]):
         super().__init__()
@@ -116,14 +168,20 @@ class StackedRecurrent(TensorDictModuleBase):
         self.rnn_name = "lstm" if isinstance(template, LSTMModule) else "gru"
         self.members = len(cells)
         self.in_keys, self.out_keys = list(template.in_keys), list(template.out_keys)
+        rnn = getattr(template, self.rnn_name)
+        if rnn.bidirectional or rnn.proj_size or not rnn.batch_first:
+            raise NotImplementedError("stacked recurrent cells: unidirectional, batch-first, without projections")
         stacked = StackedRNNParameters()
-        for name, _ in getattr(template, self.rnn_name).named_parameters():
+        for name, _ in rnn.named_parameters():
             setattr(stacked, name, nn.Parameter(torch.stack([getattr(getattr(c, self.rnn_name), name).detach()
                                                              for c in cells])))
         setattr(self, self.rnn_name, stacked)  # state-dict keys: the one-seed cell's ("lstm.weight_ih_l0")
         self.member_parameters = tuple(f"{self.rnn_name}.{name}" for name, _ in stacked.named_parameters())
-        # Not a submodule: it only lends its structure (its own weights are replaced in every call).
+        # Not submodules: they lend their structure (the weights come from `stacked` at every call).
+        step_cell = copy.deepcopy(template)
+        setattr(step_cell, self.rnn_name, MembersRNNStep(stacked, self.rnn_name, rnn.num_layers))
         object.__setattr__(self, "template", template)
+        object.__setattr__(self, "step_cell", step_cell)
 
     def make_tensordict_primer(self):
         return self.template.make_tensordict_primer()
@@ -131,6 +189,8 @@ class StackedRecurrent(TensorDictModuleBase):
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
         if tensordict.shape[0] % self.members:
             raise ValueError(f"a member-major batch of {self.members} members, got batch size {tensordict.shape}")
+        if not self.template.recurrent_mode:
+            return self.step_cell(tensordict)
         stacked = dict(getattr(self, self.rnn_name).named_parameters())
         outs = []
         for k, rows in enumerate(tensordict.chunk(self.members, 0)):
