@@ -57,6 +57,64 @@ def test_ppo_epochs_shuffle_each_members_own_frames_into_every_minibatch():
     assert [mb["frame"].tolist() for mb in epochs[0]] != [mb["frame"].tolist() for mb in epochs[1]]  # reshuffled
 
 
+@pytest.mark.parametrize("seeds", [None, [0, 1]], ids=["one_seed", "two_members"])
+def test_ppo_ratio_is_one_on_the_first_minibatch_and_moves_after_an_update(seeds):
+    """Before any update the policy is the one that collected the batch: the probability ratio of
+    every row of the first minibatch is 1 (ClipPPOLoss's own mean and max ratio). After one step it
+    is not, on the next minibatch."""
+    from torchrl.envs.utils import ExplorationType, set_exploration_type
+
+    from rlpipe.trainer import make_update
+
+    agent, cfg = _agent(["algo=ppo", "env=cartpole", "env.num_envs=2", "algo.num_steps=16", "algo.batch_size=8",
+                         "algo.num_epochs=2", "algo.actor.lr=0.01"], seeds=seeds)
+    env = make_env(cfg.env, train=True, seed=seeds or 0)
+    with set_exploration_type(ExplorationType.RANDOM), torch.no_grad():  # as the collector acts
+        batch = env.rollout(16, agent.collect_policy, break_when_any_done=False)
+    minibatches = agent.minibatches(batch)
+    first = next(minibatches)
+    with torch.no_grad():
+        out = agent.loss(first)
+    assert out["mean_ratio"].item() == pytest.approx(1.0, abs=1e-6)
+    assert out["max_ratio"].item() == pytest.approx(1.0, abs=1e-6)  # max 1 and mean 1: every row's ratio is 1
+    assert out["clip_fraction"].item() == 0
+    make_update(agent, compile=False)(first)
+    with torch.no_grad():
+        out = agent.loss(next(minibatches))
+    assert abs(out["max_ratio"].item() - 1.0) > 1e-4
+
+
+@pytest.mark.parametrize("seeds", [None, [0, 1]], ids=["one_seed", "two_members"])
+@pytest.mark.parametrize("target,direction", [(5.0, 1), (-5.0, -1)], ids=["target_above", "target_below"])
+def test_sac_temperature_moves_toward_the_target_entropy(seeds, target, direction):
+    """A tanh-Normal on Pendulum's [-2, 2] has entropy at most log 4: a target of +5 lies above the
+    policy's entropy, so the temperature must rise (more entropy wanted); a target of -5 lies below
+    it, so the temperature must fall. Every member's own temperature moves that way."""
+    from tensordict import TensorDict
+
+    from rlpipe.trainer import make_update
+
+    agent, _ = _agent(["algo=sac", "env=pendulum", "algo.actor.num_cells=[16]", "algo.critic.num_cells=[16]",
+                       f"algo.target_entropy={target}"], seeds=seeds)
+    members, rows = len(seeds or [0]), 64
+    g = torch.Generator().manual_seed(0)
+    n = members * rows
+    done = torch.zeros(n, 1, dtype=torch.bool)
+    batch = TensorDict({
+        "observation": torch.randn(n, 3, generator=g), "action": torch.rand(n, 1, generator=g) * 4 - 2,
+        "next": {"observation": torch.randn(n, 3, generator=g), "reward": torch.randn(n, 1, generator=g),
+                 "terminated": done, "done": done.clone(), "truncated": done.clone()},
+    }, [n])
+    if members > 1:
+        batch = batch.reshape(members, rows)  # SAC's members take [K, M] batches (one temperature each)
+    before = agent.loss.log_alpha.detach().clone().reshape(-1)
+    update = make_update(agent, compile=False)
+    for _ in range(3):
+        update(batch)
+    moved = agent.loss.log_alpha.detach().reshape(-1) - before
+    assert moved.shape == (members,) and (torch.sign(moved) == direction).all(), moved
+
+
 def test_clip_range_anneals_linearly_and_resumes_where_it_was():
     value = torch.tensor(0.2)
     anneal = LinearAnneal(value, 0.2, 0.0, steps=4)
