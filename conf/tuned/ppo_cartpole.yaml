@@ -6,7 +6,7 @@ env:
 
 trainer:
   iterations: 390       # 390 x 8 x 32 = 99.8k frames per member
-  eval_every: 10
+  eval_every: 30        # 13 evaluations (every 7.7k frames): at every 10, evaluating took ~30% of the run
   log_every: 10
   checkpoint_every: 100
 
