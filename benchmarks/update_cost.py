@@ -3,7 +3,7 @@ target update and the replay draw, as the loop runs them), per config, with and 
 overrides, each in its own process, alternating, so that the machine's noise hits both alike.
 
     python benchmarks/update_cost.py                      # the table in the README ("SAC's update cost")
-    python benchmarks/update_cost.py --configs "algo=sac env=pendulum num_seeds=3" \
+    python benchmarks/update_cost.py --configs "algo=sac env=pendulum num_seeds=3 ~trainer.compile_options.cpp" \
         --variants "" "+trainer.compile_options.cpp.simdlen=1" --repeats 3
 
 Each measurement builds the run as `src/train.py` would (`rlpipe.trainer.setup`), fills the replay
@@ -24,9 +24,9 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIGS = [
-    # The tuned config sets cpp.simdlen=1 itself: removed here, so that the variants compare.
+    # The SAC tuned configs set cpp.simdlen=1 themselves: removed here, so that the variants compare.
     "algo=sac env=lunarlander_continuous num_seeds=3 algo.init_random_frames=2000 ~trainer.compile_options.cpp",
-    "algo=sac env=pendulum num_seeds=3",
+    "algo=sac env=pendulum num_seeds=3 ~trainer.compile_options.cpp",
     "algo=ppo env=lunarlander_continuous num_seeds=3",
     "algo=dqn env=mountaincar",
     "algo=dqn env=mountaincar num_seeds=8",

@@ -8,6 +8,9 @@ trainer:
   eval_every: 250
   log_every: 50
   checkpoint_every: 1000
+  compile_options:      # inductor's vector code off: SAC's step ~30% cheaper on this AVX2 CPU (README "SAC's update cost")
+    cpp:
+      simdlen: 1
 
 algo:
   alpha_lr: 1.0e-3
