@@ -104,7 +104,11 @@ class StackedRNNParameters(nn.Module):
 class MembersRNNStep(nn.Module):
     """What `nn.LSTM`/`nn.GRU` compute (batch first, PyTorch's gate order and equations), for K
     members at once from their stacked weights: one `baddbmm` per gate matrix and layer. Used
-    for the cell's single steps (collection, evaluation), where the rows need no splitting."""
+    for the cell's single steps (collection, evaluation), where the rows need no splitting.
+
+    Written out rather than `torch.vmap` over TorchRL's python-based `LSTM`/`GRU` (made for vmap)
+    with `functional_call`: that gives the same numbers but cost 839 us against 216 us per step
+    here (GRU, 3 members, hidden 128, one thread), about 0.6 ms more in every policy call."""
 
     def __init__(self, weights: StackedRNNParameters, kind: str, num_layers: int):
         super().__init__()
