@@ -154,19 +154,27 @@ def test_actor_that_does_not_fit_the_action_space_is_refused():
         _agent("lunarlander_continuous", ["algo.actor.distribution=categorical"])
 
 
+@pytest.mark.parametrize("seeds", [None, [0, 1]], ids=["one_seed", "two_members"])
 @pytest.mark.parametrize("network,state_keys", [("gru", ["recurrent_state"]),
                                                 ("lstm", ["recurrent_state_h", "recurrent_state_c"])])
-def test_recurrent_actor_state_is_carried_and_reset_by_the_collector(network, state_keys):
+def test_recurrent_actor_state_is_carried_and_reset_by_the_collector(network, state_keys, seeds):
+    """Two members (`StackedRecurrent`): each member's state is reset at its own episode starts, and
+    member 1's rows are what a one-seed actor with member 1's weights makes of them."""
     from torchrl.collectors import Collector
+    from torchrl.modules import set_recurrent_mode
+
+    from rlpipe.members import StackedRecurrent, member_state_dict
 
     torch.manual_seed(0)
     cfg = compose_config(["algo=a2c", "env=cartpole", "env.num_envs=2", f"algo.actor.network={network}"])
-    agent = make_agent(cfg.algo, make_env(cfg.env, train=True, seed=0), iterations=10)
-    env = make_env(cfg.env, train=True, seed=0, policy_transforms=agent.env_transforms)
-    collector = Collector(env, agent.collect_policy, frames_per_batch=2 * 100, total_frames=200)
+    copies = 2 * len(seeds or [0])
+    agent = make_agent(cfg.algo, make_env(cfg.env, train=True, seed=0), iterations=10, seeds=seeds)
+    assert any(isinstance(m, StackedRecurrent) for m in agent.policy.modules()) == (seeds is not None)
+    env = make_env(cfg.env, train=True, seed=seeds or 0, policy_transforms=agent.env_transforms)
+    collector = Collector(env, agent.collect_policy, frames_per_batch=copies * 100, total_frames=copies * 100)
     batch = next(iter(collector))
     collector.shutdown()
-    assert batch.shape == (2, 100)
+    assert batch.shape == (copies, 100)
     is_init = batch["is_init"].squeeze(-1)
     assert is_init[:, 0].all() and is_init[:, 1:].any(), "CartPole episodes under a fresh policy end within 100 steps"
     for key in state_keys:
@@ -177,12 +185,16 @@ def test_recurrent_actor_state_is_carried_and_reset_by_the_collector(network, st
         assert state[:, 1:][carried].abs().sum() > 0
     # The loss re-runs each segment through the cell (recurrent mode): it must reproduce the
     # log-probabilities the collector sampled with, resets included.
-    from torchrl.modules import set_recurrent_mode
-
     with torch.no_grad(), set_recurrent_mode(True):
         log_prob = agent.loss.actor_network.get_dist(batch.clone()).log_prob(batch["action"])
     torch.testing.assert_close(log_prob, batch["action_log_prob"], rtol=1e-4, atol=1e-5)
     assert type(agent.loss).__name__ == "SegmentA2CLoss"
+    if seeds is not None:
+        solo = make_agent(cfg.algo, make_env(cfg.env, train=True, seed=1), iterations=10)
+        solo.policy.load_state_dict(member_state_dict(agent.policy, 1))
+        with torch.no_grad(), set_recurrent_mode(True):
+            own = solo.loss.actor_network.get_dist(batch[2:].clone()).log_prob(batch["action"][2:])
+        torch.testing.assert_close(own, batch["action_log_prob"][2:], rtol=1e-4, atol=1e-5)
 
 
 def test_first_layer_l2_is_keras_l2_on_the_first_weight_only():

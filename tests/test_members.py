@@ -322,44 +322,6 @@ def test_first_layer_l2_decays_the_stacked_first_layer():
     assert len(rest["params"]) == len(list(actor.parameters())) - 1
 
 
-@pytest.mark.parametrize("network", ["gru", "lstm"])
-def test_stacked_recurrent_members_carry_their_own_state_through_the_collector(network):
-    """Each member's cell state is reset at its own episode starts and carried otherwise, and the
-    loss's recurrent mode reproduces the log-probabilities every member sampled with."""
-    from torchrl.collectors import Collector
-    from torchrl.modules import set_recurrent_mode
-
-    from rlpipe.algos.a2c import make_agent
-    from rlpipe.members import StackedRecurrent
-
-    cfg = compose_config(["algo=a2c", "env=cartpole", "env.num_envs=2", f"algo.actor.network={network}",
-                          "algo.actor.num_cells=[16,8]"])
-    seeds = [0, 1]
-    agent = make_agent(cfg.algo, make_env(cfg.env, train=True, seed=0), iterations=10, seeds=seeds)
-    assert any(isinstance(m, StackedRecurrent) for m in agent.policy.modules())
-    env = make_env(cfg.env, train=True, seed=seeds, policy_transforms=agent.env_transforms)
-    collector = Collector(env, agent.collect_policy, frames_per_batch=4 * 100, total_frames=400)
-    batch = next(iter(collector))
-    collector.shutdown()
-    assert batch.shape == (4, 100)
-    is_init = batch["is_init"].squeeze(-1)
-    assert is_init[:, 0].all() and is_init[:, 1:].any(), "CartPole episodes under a fresh policy end within 100 steps"
-    key = "recurrent_state" if network == "gru" else "recurrent_state_h"
-    assert (batch[key][is_init] == 0).all()
-    carried = ~is_init[:, 1:]
-    torch.testing.assert_close(batch[key][:, 1:][carried], batch["next", key][:, :-1][carried])
-    with torch.no_grad(), set_recurrent_mode(True):
-        log_prob = agent.loss.actor_network.get_dist(batch.clone()).log_prob(batch["action"])
-    torch.testing.assert_close(log_prob, batch["action_log_prob"], rtol=1e-4, atol=1e-5)
-    # Member 1's rows, run through a one-seed actor holding member 1's weights: the same log-probabilities.
-    torch.manual_seed(1)
-    solo = make_agent(cfg.algo, make_env(cfg.env, train=True, seed=1), iterations=10)
-    solo.policy.load_state_dict(member_state_dict(agent.policy, 1))
-    with torch.no_grad(), set_recurrent_mode(True):
-        own = solo.loss.actor_network.get_dist(batch[2:].clone()).log_prob(batch["action"][2:])
-    torch.testing.assert_close(own, batch["action_log_prob"][2:], rtol=1e-4, atol=1e-5)
-
-
 def test_first_layer_l2_decays_the_stacked_recurrent_input_weights():
     from rlpipe.members import StackedRNNParameters
     from rlpipe.policies import first_layer_l2
