@@ -19,10 +19,11 @@ from torchrl.modules import (
     ProbabilisticActor,
     ValueOperator,
 )
+from torchrl.modules.utils import get_primers_from_module
 
 from rlpipe.agent import ConfigError
 from rlpipe.envs import is_discrete, observation_size
-from rlpipe.members import StackedLinear, StackedRecurrent, StackedRNNParameters, build_members
+from rlpipe.members import StackedLinear, StackedRNNParameters, build_members
 from rlpipe.networks import ACTIVATIONS, mlp, trunk
 
 
@@ -158,5 +159,6 @@ def first_layer_l2(module: nn.Module, l2: float) -> list[dict]:
 
 
 def recurrent_env_transforms(actor: ProbabilisticActor) -> list:
-    cell = next(m for m in actor.modules() if isinstance(m, (*RECURRENT.values(), StackedRecurrent)))
-    return [InitTracker(), cell.make_tensordict_primer()]
+    """`InitTracker` and TorchRL's primers of the actor's cell (stacked or not: any submodule with a
+    `make_tensordict_primer`)."""
+    return [InitTracker(), get_primers_from_module(actor)]
