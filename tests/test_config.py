@@ -189,3 +189,32 @@ def test_compile_options_reach_torch_compile_as_dotted_inductor_keys(tmp_path, m
                 tmp_path / "run", resume=False, member_seeds=None)
     run.collector.shutdown()
     assert seen == [{"options": {"cpp.simdlen": 1}}]
+
+
+@pytest.mark.parametrize("algo", ["algo=dqn env=mountaincar algo.init_random_frames=300", "algo=a2c env=cartpole"],
+                         ids=["dqn", "a2c"])
+def test_the_compiled_update_compiles_on_its_first_call_only(tmp_path, algo):
+    """TorchRL's losses fill attributes lazily on their first call (DQNLoss's in_keys, GAE's
+    vmap_randomness); traced unset, the second update recompiled. Every graph now comes from the first
+    update: the next ones compile nothing."""
+    from torch._dynamo.utils import counters
+
+    from rlpipe.trainer import setup
+
+    small = [o for o in SMALL if not o.startswith("algo.")]  # SMALL's replay settings are DQN's
+    run = setup(compose_config([*small, *algo.split(), "trainer.compile=true"]),
+                tmp_path / "run", resume=False, member_seeds=None)
+    graphs, frames = [], 0
+    for batch in run.collector:
+        frames += batch.numel()
+        if run.agent.replay_buffer is not None:
+            run.agent.replay_buffer.extend(batch)
+        if frames <= run.warmup_frames:
+            continue
+        for minibatch in run.agent.minibatches(batch):
+            run.update(minibatch)
+            graphs.append(counters["stats"]["unique_graphs"])
+        if len(graphs) >= 3:
+            break
+    run.collector.shutdown()
+    assert graphs[0] > 0 and graphs[1:] == [graphs[0]] * (len(graphs) - 1), graphs

@@ -80,6 +80,8 @@ def make_update(agent: Agent, compile: bool, compile_options: dict | None = None
     # and through AOTAutograd its backward) is compiled. Only the loss: Dynamo will not trace
     # `Optimizer.zero_grad`, and compiling the whole step split it into three graphs (measured for
     # the DQN defaults: 1.01 ms per step whole, 0.75 ms loss-only with the algorithms' fused Adam).
+    if compile:
+        settle_lazy_attributes(agent.loss)
     forward = torch.compile(member_losses, options=compile_options or None) if compile else member_losses
 
     def update(batch):
@@ -92,6 +94,17 @@ def make_update(agent: Agent, compile: bool, compile_options: dict | None = None
         return loss.detach()
 
     return update
+
+
+def settle_lazy_attributes(loss: torch.nn.Module) -> None:
+    """TorchRL's losses and value estimators fill some attributes on their first call (DQNLoss's
+    `in_keys`, GAE's `vmap_randomness`). Compiled, that first call is traced with them unset and
+    the second call recompiles (measured: 2.5 s more start-up for DQN, one more graph for A2C's
+    GAE). Reading them once first, eagerly, leaves nothing for the first call to fill."""
+    for module in loss.modules():
+        for name in ("in_keys", "vmap_randomness"):
+            if isinstance(getattr(type(module), name, None), property):
+                getattr(module, name)
 
 
 def seed_everything(seed: int) -> None:
