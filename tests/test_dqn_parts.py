@@ -80,6 +80,28 @@ def test_replay_buffer_evicts_oldest_first_at_capacity():
     assert agent.updates_per_batch == 4 and rb.sample()["observation"].shape == (16, 2)
 
 
+def test_replay_draws_gather_the_same_rows_as_torchrls_storage():
+    """TransitionStorage reads rows with index_select; TorchRL's LazyTensorStorage with indexing.
+    The same indices give the same rows, partly filled and after the writes wrapped around."""
+    from torchrl.data import LazyTensorStorage
+
+    from rlpipe.replay import TransitionStorage
+
+    ours, torchrls = TransitionStorage(50), LazyTensorStorage(50)
+    g = torch.Generator().manual_seed(0)
+    for rows in (30, 40):  # 30 rows, then 70: the last 20 overwrite the first
+        batch = TensorDict({"observation": torch.randn(rows, 2, generator=g),
+                            "action": torch.randint(0, 3, (rows,), generator=g),
+                            "next": {"done": torch.rand(rows, 1, generator=g) < 0.5}}, [rows])
+        for storage in (ours, torchrls):
+            cursor = (torch.arange(rows) + (30 if rows == 40 else 0)) % 50
+            storage.set(cursor, batch)
+        index = torch.randint(0, len(ours), (64,), generator=g)
+        assert len(ours) == len(torchrls)
+        assert (ours.get(index) == torchrls.get(index)).all()
+    assert ours.get(slice(0, 5))["action"].tolist() == torchrls.get(slice(0, 5))["action"].tolist()
+
+
 def test_dqn_refuses_continuous_actions():
     from rlpipe.agent import ConfigError
 

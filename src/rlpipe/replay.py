@@ -7,7 +7,7 @@ from __future__ import annotations
 from typing import Any
 
 import torch
-from tensordict import TensorDict, TensorDictBase
+from tensordict import TensorDict, TensorDictBase, is_tensor_collection
 from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 from torchrl.data.postprocs import MultiStep
 from torchrl.data.replay_buffers.samplers import Sampler
@@ -72,6 +72,21 @@ class NStepTransitions(Transform):
             state["window"], batch_size=state["batch_size"], device=state["device"])
 
 
+class TransitionStorage(LazyTensorStorage):
+    """TorchRL's `LazyTensorStorage` whose draws gather rows with `index_select`. TensorDict indexes
+    every leaf with `tensor[index]`, torch's advanced indexing, which on the CPU gathers small rows
+    far slower than `index_select` (measured, 8,192 random rows of a 3.2M-row storage, one thread:
+    434 against 109 us for the [N, 2] observations, 160 against 74 for the int64 actions). Anything
+    but a 1-D tensor of row indices takes TorchRL's own path."""
+
+    def get(self, index):
+        if not (isinstance(index, torch.Tensor) and index.ndim == 1 and self.initialized and self.ndim == 1
+                and is_tensor_collection(self._storage)):
+            return super().get(index)
+        rows = self._storage if self._is_full else self._storage[: self._len_along_dim0]
+        return rows.apply(lambda x: x.index_select(0, index), batch_size=index.shape)
+
+
 def transition_replay_buffer(capacity: int, batch_size: int, updates_per_batch: int, members: int, device: str,
                              n_steps: int = 1, gamma: float = 1.0,
                              sampler: Sampler | None = None) -> TensorDictReplayBuffer:
@@ -82,7 +97,7 @@ def transition_replay_buffer(capacity: int, batch_size: int, updates_per_batch: 
     if sampler is None and members > 1:
         sampler = MemberSampler(members, capacity=capacity * members)
     return TensorDictReplayBuffer(
-        storage=LazyTensorStorage(capacity * members, device=device),
+        storage=TransitionStorage(capacity * members, device=device),
         batch_size=batch_size * updates_per_batch * members, sampler=sampler,
         transform=NStepTransitions(n_steps, gamma) if n_steps > 1 else None)
 
