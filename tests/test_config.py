@@ -191,8 +191,9 @@ def test_compile_options_reach_torch_compile_as_dotted_inductor_keys(tmp_path, m
     assert seen == [{"options": {"cpp.simdlen": 1}}]
 
 
-@pytest.mark.parametrize("algo", ["algo=dqn env=mountaincar algo.init_random_frames=300", "algo=a2c env=cartpole"],
-                         ids=["dqn", "a2c"])
+@pytest.mark.parametrize("algo", ["algo=dqn env=mountaincar algo.init_random_frames=300", "algo=a2c env=cartpole",
+                                  "experiment=mountaincar_rainbow algo.init_random_frames=300"],
+                         ids=["dqn", "a2c", "rainbow"])
 def test_the_compiled_update_compiles_on_its_first_call_only(tmp_path, algo):
     """TorchRL's losses fill attributes lazily on their first call (DQNLoss's in_keys, GAE's
     vmap_randomness); traced unset, the second update recompiled. Every graph now comes from the first

@@ -104,7 +104,10 @@ def settle_lazy_attributes(loss: torch.nn.Module) -> None:
     for module in loss.modules():
         for name in ("in_keys", "vmap_randomness"):
             if isinstance(getattr(type(module), name, None), property):
-                getattr(module, name)
+                try:
+                    getattr(module, name)
+                except AttributeError:  # DistributionalDQNLoss has the property but never sets in_keys
+                    pass
 
 
 def seed_everything(seed: int) -> None:
