@@ -8,7 +8,9 @@ one process, alternating, so that the machine's noise hits both alike.
 one-seed runs), next to the compute floor at the same K (K bare stacked DQN updates: a 2-100-50-3
 MLP per member with `bmm`, batch 256 each, target forward, MSE, fused Adam; nothing else), the plain
 loop with fused Adam (one seed), and with `--sb3` Stable-Baselines3's DQN on the same recipe (the
-`bench` extra). Each trainer row runs in its own process, so its peak RSS is its own.
+`bench` extra). Each trainer row runs in its own process, so its peak RSS is its own. The plain
+loop, the floor (5 chunks, the median) and SB3 (beside K=1) are timed just before and just after
+the row they divide, which uses their mean: this machine drifts by up to 1.5x within a run.
 
 Rows: the `algo=dqn env=mountaincar` defaults (4 env copies x 1 step + 1 update per iteration) and
 `experiment=mountaincar_dqn_tutorial` (1 env x 4 steps + 1 update). Each loop runs that config's
@@ -128,8 +130,9 @@ def trainer_loop(cfg, updates: int) -> float:
     return statistics.median(rates) * cfg.algo.updates_per_batch
 
 
-def floor_update(members: int, iterations: int, batch: int = 256, device: str = "cpu") -> float:
-    """Seconds per iteration of K bare stacked DQN updates (the compute floor)."""
+def floor_update(members: int, iterations: int, batch: int = 256, device: str = "cpu", chunks: int = 1) -> float:
+    """Seconds per iteration of K bare stacked DQN updates (the compute floor): the median over
+    `chunks` timed chunks of `iterations` each, as the trainer's rate is a median of intervals."""
     torch.manual_seed(0)
     torch.set_default_device(device)
     sizes = [(2, 100), (100, 50), (50, 3)]
@@ -159,12 +162,15 @@ def floor_update(members: int, iterations: int, batch: int = 256, device: str = 
         step()
     sync = torch.cuda.synchronize if device.startswith("cuda") else (lambda: None)
     sync()
-    start = time.perf_counter()
-    for _ in range(iterations):
-        step()
-    sync()
+    seconds = []
+    for _ in range(chunks):
+        start = time.perf_counter()
+        for _ in range(iterations):
+            step()
+        sync()
+        seconds.append((time.perf_counter() - start) / iterations)
     torch.set_default_device("cpu")
-    return (time.perf_counter() - start) / iterations
+    return statistics.median(seconds)
 
 
 def sb3_rate(updates: int, seed: int = 0) -> float:
@@ -208,24 +214,38 @@ def one_trainer_row(members: int, updates: int, device: str = "cpu") -> None:
 
 
 def seeds_table(seeds: list[int], updates: int, with_sb3: bool, device: str = "cpu") -> None:
+    """Every reference is measured just before and just after the trainer's row it divides, and the
+    row uses their mean: this machine drifts (SB3 measured 402 updates/s at the start of one run
+    and 259 at its end, 15 minutes later), so one reference at the start flattered the first rows."""
     import subprocess
 
     from conftest import compose_config
 
     cfg = compose_config(SETTINGS)
-    plain = plain_loop(updates, 4, 4, 1, final_epsilon(cfg), fused=True)
-    print(f"plain loop, fused Adam (one seed): {plain:.0f} it/s")
-    if with_sb3:
-        print(f"SB3 2.9.2 DQN (one seed): {sb3_rate(updates):.0f} updates/s")
-    print("| num_seeds K | seed-iterations/s | / plain loop (fused) | compute floor, member-updates/s | / floor | "
-          "peak RSS (MB) |")
-    print("|---|---|---|---|---|---|")
+    epsilon = final_epsilon(cfg)
+    print("| num_seeds K | seed-iterations/s | plain loop, fused Adam (it/s, before / after) | / plain loop | "
+          "compute floor, member-updates/s (before / after) | / floor | peak RSS (MB) |")
+    print("|---|---|---|---|---|---|---|")
+    sb3 = []
     for k in seeds:
-        floor = k / floor_update(k, max(100, 2000 // k), device=device)
+        chunk = max(100, 3200 // k)  # 5 chunks of about 1.5 s, the median: as the trainer's median of intervals
+        plain, floor = [plain_loop(updates, 4, 4, 1, epsilon, fused=True)], [k / floor_update(k, chunk, device=device,
+                                                                                              chunks=5)]
+        if with_sb3 and k == 1:
+            sb3.append(sb3_rate(updates))
         out = subprocess.run([sys.executable, __file__, "--one", str(k), "--updates", str(updates), "--device", device],
                              capture_output=True, text=True, check=True).stdout
+        if with_sb3 and k == 1:
+            sb3.append(sb3_rate(updates))
+        floor.append(k / floor_update(k, chunk, device=device, chunks=5))
+        plain.append(plain_loop(updates, 4, 4, 1, epsilon, fused=True))
         rate, rss = (float(x) for x in out.split("RESULT")[-1].split())
-        print(f"| {k} | {rate:.0f} | {rate / plain:.2f} | {floor:.0f} | {rate / floor:.2f} | {rss:.0f} |", flush=True)
+        p, f = statistics.mean(plain), statistics.mean(floor)
+        print(f"| {k} | {rate:.0f} | {p:.0f} ({plain[0]:.0f} / {plain[1]:.0f}) | {rate / p:.2f} | "
+              f"{f:.0f} ({floor[0]:.0f} / {floor[1]:.0f}) | {rate / f:.2f} | {rss:.0f} |", flush=True)
+        if sb3 and k == 1:
+            print(f"SB3 2.9.2 DQN (one seed), before / after the K=1 row: {sb3[0]:.0f} / {sb3[1]:.0f} updates/s; "
+                  f"K=1 / their mean: {rate / statistics.mean(sb3):.2f}", flush=True)
 
 
 def main() -> None:
