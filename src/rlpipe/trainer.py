@@ -99,7 +99,7 @@ def make_update(agent: Agent, compile: bool, compile_options: dict | None = None
 def settle_lazy_attributes(loss: torch.nn.Module) -> None:
     """TorchRL's losses and value estimators fill some attributes on their first call (DQNLoss's
     `in_keys`, GAE's `vmap_randomness`). Compiled, that first call is traced with them unset and
-    the second call recompiles (measured: 2.5 s more start-up for DQN, one more graph for A2C's
+    the second call recompiles (measured: the recompile took 2.5 s for DQN; one more graph for A2C's
     GAE). Reading them once first, eagerly, leaves nothing for the first call to fill."""
     for module in loss.modules():
         for name in ("in_keys", "vmap_randomness"):
