@@ -200,22 +200,18 @@ def test_the_compiled_update_compiles_on_its_first_call_only(tmp_path, algo):
     update: the next ones compile nothing."""
     from torch._dynamo.utils import counters
 
-    from rlpipe.trainer import setup
+    from rlpipe.trainer import loop, setup
 
     small = [o for o in SMALL if not o.startswith("algo.")]  # SMALL's replay settings are DQN's
-    run = setup(compose_config([*small, *algo.split(), "trainer.compile=true"]),
+    run = setup(compose_config([*small, *algo.split(), "trainer.compile=true", "trainer.iterations=3"]),
                 tmp_path / "run", resume=False, member_seeds=None)
-    graphs, frames = [], 0
-    for batch in run.collector:
-        frames += batch.numel()
-        if run.agent.replay_buffer is not None:
-            run.agent.replay_buffer.extend(batch)
-        if frames <= run.warmup_frames:
-            continue
-        for minibatch in run.agent.minibatches(batch):
-            run.update(minibatch)
-            graphs.append(counters["stats"]["unique_graphs"])
-        if len(graphs) >= 3:
-            break
-    run.collector.shutdown()
+    graphs, update = [], run.update
+
+    def counted(batch):  # the trainer's own loop, each update followed by Dynamo's graph count
+        loss = update(batch)
+        graphs.append(counters["stats"]["unique_graphs"])
+        return loss
+
+    run.update = counted
+    loop(run)
     assert graphs[0] > 0 and graphs[1:] == [graphs[0]] * (len(graphs) - 1), graphs
