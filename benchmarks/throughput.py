@@ -32,6 +32,7 @@ import statistics
 import sys
 import tempfile
 import time
+from functools import partial
 from pathlib import Path
 
 import gymnasium as gym
@@ -222,30 +223,31 @@ def seeds_table(seeds: list[int], updates: int, with_sb3: bool, device: str = "c
     from conftest import compose_config
 
     cfg = compose_config(SETTINGS)
-    epsilon = final_epsilon(cfg)
+    plain = partial(plain_loop, updates, 4, 4, 1, final_epsilon(cfg), fused=True)
     print("| num_seeds K | seed-iterations/s | plain loop, fused Adam (it/s, before / after) | / plain loop | "
           "compute floor, member-updates/s (before / after) | / floor | peak RSS (MB) |")
     print("|---|---|---|---|---|---|---|")
-    sb3 = []
     for k in seeds:
-        chunk = max(100, 3200 // k)  # 5 chunks of about 1.5 s, the median: as the trainer's median of intervals
-        plain, floor = [plain_loop(updates, 4, 4, 1, epsilon, fused=True)], [k / floor_update(k, chunk, device=device,
-                                                                                              chunks=5)]
+        # the floor: 5 chunks of about 1.5 s, the median (as the trainer's rate is a median of intervals)
+        references = {"plain": plain, "floor": partial(floor_rate, k, max(100, 3200 // k), device)}
         if with_sb3 and k == 1:
-            sb3.append(sb3_rate(updates))
+            references["sb3"] = partial(sb3_rate, updates)
+        before = {name: measure() for name, measure in references.items()}
         out = subprocess.run([sys.executable, __file__, "--one", str(k), "--updates", str(updates), "--device", device],
                              capture_output=True, text=True, check=True).stdout
-        if with_sb3 and k == 1:
-            sb3.append(sb3_rate(updates))
-        floor.append(k / floor_update(k, chunk, device=device, chunks=5))
-        plain.append(plain_loop(updates, 4, 4, 1, epsilon, fused=True))
+        after = {name: measure() for name, measure in reversed(references.items())}
         rate, rss = (float(x) for x in out.split("RESULT")[-1].split())
-        p, f = statistics.mean(plain), statistics.mean(floor)
-        print(f"| {k} | {rate:.0f} | {p:.0f} ({plain[0]:.0f} / {plain[1]:.0f}) | {rate / p:.2f} | "
-              f"{f:.0f} ({floor[0]:.0f} / {floor[1]:.0f}) | {rate / f:.2f} | {rss:.0f} |", flush=True)
-        if sb3 and k == 1:
-            print(f"SB3 2.9.2 DQN (one seed), before / after the K=1 row: {sb3[0]:.0f} / {sb3[1]:.0f} updates/s; "
-                  f"K=1 / their mean: {rate / statistics.mean(sb3):.2f}", flush=True)
+        p, f = ((before[n] + after[n]) / 2 for n in ("plain", "floor"))
+        print(f"| {k} | {rate:.0f} | {p:.0f} ({before['plain']:.0f} / {after['plain']:.0f}) | {rate / p:.2f} | "
+              f"{f:.0f} ({before['floor']:.0f} / {after['floor']:.0f}) | {rate / f:.2f} | {rss:.0f} |", flush=True)
+        if "sb3" in references:
+            print(f"SB3 2.9.2 DQN (one seed), before / after the K=1 row: {before['sb3']:.0f} / {after['sb3']:.0f} "
+                  f"updates/s; K=1 / their mean: {rate / ((before['sb3'] + after['sb3']) / 2):.2f}", flush=True)
+
+
+def floor_rate(members: int, iterations: int, device: str) -> float:
+    """The compute floor in member-updates/s."""
+    return members / floor_update(members, iterations, device=device, chunks=5)
 
 
 def main() -> None:
