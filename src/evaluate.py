@@ -17,7 +17,7 @@ from omegaconf import DictConfig
 
 from rlpipe import quiet_third_party
 from rlpipe.envs import make_env
-from rlpipe.evaluation import random_policy, run_episodes, successes
+from rlpipe.evaluation import episode_std, random_policy, run_episodes, successes
 from rlpipe.run_outputs import versions, write_json
 from rlpipe.saved_agents import PRETRAINED_DIR, AgentLoadError, load_agent
 from rlpipe.video import record_episodes
@@ -59,7 +59,7 @@ def evaluate(cfg: DictConfig) -> dict:
         "checkpoint_iteration": saved.iteration, "policy": cfg.policy, "algo": run_cfg.algo.name,
         "env": run_cfg.env.name, "episodes": int(cfg.episodes), "seed": seed,
         "episode_seeds": [seed + i for i in range(cfg.episodes)],
-        "mean": returns.mean().item(), "std": returns.std().item() if cfg.episodes > 1 else 0.0,
+        "mean": returns.mean().item(), "std": episode_std(returns).item(),
         "min": returns.min().item(), "max": returns.max().item(),
         "success": None if success is None else str(success),
         "success_rate": None if success is None else successes(episodes, success).float().mean().item(),

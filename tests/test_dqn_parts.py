@@ -315,3 +315,31 @@ def test_noisy_nets_act_with_noise_evaluate_on_the_means_and_redraw_after_each_s
     agent.after_update(minibatch)
     assert not torch.equal(noisy[0].weight_sigma, sigma)  # the noise scale is learned (the loss ran with noise)
     assert not torch.equal(noisy[0].weight_epsilon, noise)  # and the noise redrawn
+
+
+@pytest.mark.parametrize("overrides", [[], ["env.backend=gymnasium"], ["algo.exploration.base_epsilon=0.0"],
+                                       ["algo.distributional.enabled=true"]])
+@pytest.mark.parametrize("seeds", [None, [0, 1, 2]])
+def test_the_collect_policy_acts_as_torchrls_q_actor_and_egreedy_sequence(overrides, seeds):
+    """EpsilonGreedyQPolicy's fused forward gives the same actions, Q-values and random draws as
+    TensorDictSequential(QValueActor, EGreedyModule...) on the same modules, exploring or greedy."""
+    from tensordict.nn import TensorDictSequential
+    from torchrl.envs import ExplorationType, set_exploration_type
+
+    cfg = compose_config(["env.num_envs=8", *overrides])
+    env = make_env(cfg.env, train=True, seed=[0] if seeds is None else seeds)
+    agent = make_agent(cfg.algo, env, iterations=1000, seeds=seeds)
+    ours = agent.collect_policy
+    torchrls = TensorDictSequential(*ours.module)
+    assert ours.fused == (not cfg.algo.distributional.enabled)  # C51's actor runs TorchRL's modules
+    td = env.reset()
+    for step in range(6):
+        agent.schedules[0].step(5_000)  # epsilon 1.0 -> 0.8 -> ... -> 0.01
+        td["observation"] = td["observation"] + 0.01 * step
+        for mode in (ExplorationType.RANDOM, ExplorationType.DETERMINISTIC):
+            outs = []
+            for policy in (ours, torchrls):
+                torch.manual_seed(step)
+                with torch.no_grad(), set_exploration_type(mode):
+                    outs.append(policy(td.clone()).select("action", "action_value"))
+            assert (outs[0] == outs[1]).all(), (step, mode)

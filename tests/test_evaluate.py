@@ -167,3 +167,16 @@ def test_shipped_reports_name_no_machines_paths(name):
         text = path.read_text()
         assert "/work/" not in text and "/home/" not in text and "/tmp/" not in text, path
     assert json.loads((PRETRAINED_DIR / name / "eval.json").read_text())["checkpoint"] == f"pretrained={name}/policy.pt"
+
+
+def test_the_spread_of_one_episode_is_zero_and_warns_nothing():
+    import warnings
+
+    from rlpipe.evaluation import episode_std
+
+    returns = torch.tensor([[-110.0, -120.0, -130.0], [-200.0, -200.0, -140.0]])
+    assert torch.equal(episode_std(returns, 1), returns.std(1))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # torch warns "degrees of freedom is <= 0" for std() of one value
+        assert episode_std(returns[:, :1], 1).tolist() == [0.0, 0.0]
+        assert episode_std(torch.tensor([-115.0])).item() == 0.0

@@ -33,6 +33,12 @@ def episode_returns(env: EnvBase, policy, max_episode_steps: int) -> torch.Tenso
     return run_episodes(env, policy, max_episode_steps)["returns"]
 
 
+def episode_std(returns: torch.Tensor, dim: int = -1) -> torch.Tensor:
+    """The returns' sample std over episodes along `dim`; 0 for a single episode (which has no
+    spread), without torch's degrees-of-freedom warning."""
+    return returns.std(dim) if returns.shape[dim] > 1 else torch.zeros_like(returns.mean(dim))
+
+
 def successes(episodes: dict[str, torch.Tensor], success) -> torch.Tensor:
     """Per-episode success as the env config defines it (`env.success`): `terminated` (MountainCar
     reached the goal), `truncated` (CartPole balanced to the time limit), or a minimum return

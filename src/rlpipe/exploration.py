@@ -1,9 +1,13 @@
-"""Exploration schedules: where epsilon is decayed."""
+"""Exploration: where epsilon is decayed, and DQN's epsilon-greedy collection policy."""
 
 from __future__ import annotations
 
 import torch
-from torchrl.modules import EGreedyModule
+from tensordict import TensorDictBase
+from tensordict.nn import TensorDictSequential
+from torchrl.data import Categorical
+from torchrl.envs.utils import ExplorationType, exploration_type
+from torchrl.modules import EGreedyModule, QValueActor, QValueModule
 
 
 def linear_schedule(start: float, end: float, duration: int, t: int) -> float:
@@ -27,3 +31,42 @@ class LinearEGreedyModule(EGreedyModule):
         self.steps += frames
         eps = linear_schedule(float(self.eps_init), float(self.eps_end), self.annealing_num_steps, int(self.steps))
         self.eps.fill_(eps)
+
+
+class EpsilonGreedyQPolicy(TensorDictSequential):
+    """DQN's collection policy: TorchRL's `QValueActor` followed by its epsilon-greedy layers, as
+    `TensorDictSequential(q_actor, *explorers)` is, with the same submodules (so the same state dict)
+    and the same random draws.
+
+    Why not that sequence itself: at these sizes each TorchRL module call costs more than its maths
+    (measured, one env step of 4 MountainCar copies: 0.39 ms for the sequence, 0.05 ms of it the
+    network). Where the actions are categorical and every layer is a plain `EGreedyModule`, the
+    forward here is the same computation in one call: argmax Q (QValueModule's), then per layer a
+    uniform draw `< eps` and a `randint` over the actions in EGreedyModule's order. Anything else
+    (one-hot actions, action masks, C51's actor) runs the sequence unchanged."""
+
+    def __init__(self, q_actor: TensorDictSequential, *explorers: EGreedyModule):
+        super().__init__(q_actor, *explorers)
+        specs = [e.spec["action"] for e in explorers]
+        parts = list(q_actor.module)
+        self.fused = (type(q_actor) is QValueActor and len(parts) == 2 and type(parts[1]) is QValueModule
+                      and parts[1].action_space == "categorical" and parts[1].action_mask_key is None
+                      and list(parts[0].in_keys) == ["observation"] and list(parts[0].out_keys) == ["action_value"]
+                      and all(e.action_key == "action" and e.action_mask_key is None for e in explorers)
+                      and all(isinstance(s, Categorical) and s.mask is None and s.dtype == torch.long for s in specs))
+        self.num_actions = int(specs[0].space.n) if self.fused and specs else None
+        self.explorers = explorers
+
+    def forward(self, tensordict: TensorDictBase, *args, **kwargs) -> TensorDictBase:
+        if not self.fused or args or kwargs:
+            return super().forward(tensordict, *args, **kwargs)
+        values = self.module[0].module[0].module(tensordict.get("observation"))
+        action = values.argmax(-1)
+        chosen = values.gather(-1, action.unsqueeze(-1))
+        if exploration_type() in (ExplorationType.RANDOM, None):  # where EGreedyModule explores
+            for explorer in self.explorers:
+                explore = torch.rand(tensordict.shape, device=explorer.eps.device) < explorer.eps
+                uniform = torch.randint(0, self.num_actions, action.shape, device=action.device, dtype=torch.long)
+                action = torch.where(explore, uniform, action)
+        tensordict.update({"action_value": values, "chosen_action_value": chosen, "action": action})
+        return tensordict

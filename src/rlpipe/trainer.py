@@ -43,7 +43,7 @@ from rlpipe.agent import (
 )
 from rlpipe.config import check_config, compile_options
 from rlpipe.envs import make_env
-from rlpipe.evaluation import episode_returns, random_policy
+from rlpipe.evaluation import episode_returns, episode_std, random_policy
 from rlpipe.members import (
     clip_grad_norm_per_member,
     load_member_state_dict,
@@ -228,7 +228,7 @@ class Run:
         """The periodic greedy evaluation of every member; keeps each member's best weights (its candidates)."""
         returns = episode_returns(self.eval_env, self.agent.policy, self.cfg.env.max_episode_steps)
         returns = returns.reshape(len(self.members), -1)
-        self.eval_mean, self.eval_std = returns.mean(1), returns.std(1)
+        self.eval_mean, self.eval_std = returns.mean(1), episode_std(returns, 1)
         RUN_LOG.info(f"iteration {self.iteration}: eval return " + ", ".join(
             f"{m:.1f}" for m in self.eval_mean.tolist()) + (f" (seeds {self.seeds})" if len(self.members) > 1 else ""))
         keep = self.t.validation_candidates if self.t.final_policy == "validated" else 1
@@ -614,7 +614,7 @@ def finish(run: Run) -> dict:
         return r
 
     def final_returns() -> list[dict[str, float]]:  # the test episodes (seeds s + 2), never chosen on
-        return [{"mean": x.mean().item(), "std": x.std().item(), "min": x.min().item(), "max": x.max().item()}
+        return [{"mean": x.mean().item(), "std": episode_std(x).item(), "min": x.min().item(), "max": x.max().item()}
                 for x in returns(2, t.final_eval_episodes)]
 
     def load(policies: list[dict]) -> None:

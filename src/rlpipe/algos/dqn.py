@@ -9,7 +9,6 @@ from functools import partial
 
 import torch
 from omegaconf import DictConfig
-from tensordict.nn import TensorDictSequential
 from torch import nn
 from torchrl.envs import EnvBase, ExplorationType
 from torchrl.modules import DistributionalQValueActor, EGreedyModule, NoisyLinear, QValueActor, reset_noise
@@ -17,7 +16,7 @@ from torchrl.objectives import DistributionalDQNLoss, DQNLoss, HardUpdate, SoftU
 
 from rlpipe.agent import Agent, ConfigError
 from rlpipe.envs import is_discrete, observation_size
-from rlpipe.exploration import LinearEGreedyModule
+from rlpipe.exploration import EpsilonGreedyQPolicy, LinearEGreedyModule
 from rlpipe.members import build_members
 from rlpipe.networks import DistributionalQNetwork, DuelingQNetwork, init_tf_agents_q_network, mlp
 from rlpipe.prioritized import PrioritizedMemberSampler
@@ -70,7 +69,7 @@ def make_agent(cfg: DictConfig, env: EnvBase, iterations: int, seeds: list[int] 
         # The tutorial wraps its decaying epsilon around TF-Agents' own 0.1-greedy collect policy:
         # random with prob eps(t), else random with prob `floor`. Two EGreedy layers are exactly that.
         explorers.insert(0, EGreedyModule(action_spec, eps_init=floor, eps_end=floor))  # constant: never stepped
-    collect_policy = TensorDictSequential(q_actor, *explorers)
+    collect_policy = EpsilonGreedyQPolicy(q_actor, *explorers)
 
     # Unreduced: the trainer takes each member's mean (rlpipe.members.member_loss).
     if atoms:  # its n-step targets come from steps_to_next_obs too; it has no pluggable value estimator
