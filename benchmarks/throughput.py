@@ -3,6 +3,7 @@ one process, alternating, so that the machine's noise hits both alike.
 
     python benchmarks/throughput.py [--updates 6000] [--repeats 2]
     python benchmarks/throughput.py --seeds 1 4 8 16 32 [--sb3]     # several seeds in one process
+    python benchmarks/throughput.py --sb3-pairs 4                   # SB3 and K=1, alternating
 
 `--seeds`: the defaults with `num_seeds=K` in seed-iterations/s (K x iterations/s: the work of K
 one-seed runs), next to the compute floor at the same K (K bare stacked DQN updates: a 2-100-50-3
@@ -11,6 +12,8 @@ loop with fused Adam (one seed), and with `--sb3` Stable-Baselines3's DQN on the
 `bench` extra). Each trainer row runs in its own process, so its peak RSS is its own. The plain
 loop, the floor (5 chunks, the median) and SB3 (beside K=1) are timed just before and just after
 the row they divide, which uses their mean: this machine drifts by up to 1.5x within a run.
+`--sb3-pairs N`: SB3, then the K=1 row, N times, then SB3 once more; each K=1 row is divided by the
+mean of the SB3 runs either side of it.
 
 Rows: the `algo=dqn env=mountaincar` defaults (4 env copies x 1 step + 1 update per iteration) and
 `experiment=mountaincar_dqn_tutorial` (1 env x 4 steps + 1 update). Each loop runs that config's
@@ -245,6 +248,23 @@ def seeds_table(seeds: list[int], updates: int, with_sb3: bool, device: str = "c
                   f"updates/s; K=1 / their mean: {rate / ((before['sb3'] + after['sb3']) / 2):.2f}", flush=True)
 
 
+def sb3_pairs(pairs: int, updates: int) -> None:
+    """SB3 and the trainer's K=1 row alternating (each K=1 row in its own process), for the issue's
+    "K=1 at SB3's updates/s, measured alternating" bar."""
+    import subprocess
+
+    sb3, ours = [sb3_rate(updates)], []
+    for _ in range(pairs):
+        out = subprocess.run([sys.executable, __file__, "--one", "1", "--updates", str(updates)],
+                             capture_output=True, text=True, check=True).stdout
+        ours.append(float(out.split("RESULT")[-1].split()[0]))
+        sb3.append(sb3_rate(updates))
+        print(f"SB3 {sb3[-2]:.0f}, K=1 {ours[-1]:.0f}, SB3 {sb3[-1]:.0f} updates/s: "
+              f"K=1 / their mean {ours[-1] / ((sb3[-2] + sb3[-1]) / 2):.2f}", flush=True)
+    ratios = [o / ((a + b) / 2) for o, a, b in zip(ours, sb3, sb3[1:], strict=False)]
+    print(f"K=1 / SB3: {', '.join(f'{r:.2f}' for r in ratios)} (median {statistics.median(ratios):.2f})")
+
+
 def floor_rate(members: int, iterations: int, device: str) -> float:
     """The compute floor in member-updates/s."""
     return members / floor_update(members, iterations, device=device, chunks=5)
@@ -261,12 +281,15 @@ def main() -> None:
                              'algo.frames_per_batch=32 algo.updates_per_batch=8" (the run length is --updates)')
     parser.add_argument("--seeds", type=int, nargs="*", help="the several-seeds table for these num_seeds")
     parser.add_argument("--sb3", action="store_true", help="with --seeds: add SB3's DQN (the bench extra)")
+    parser.add_argument("--sb3-pairs", type=int, metavar="N", help="SB3 and the K=1 row alternating, N pairs")
     parser.add_argument("--device", default="cpu", help="with --seeds: the trainer's and the floor's device")
     parser.add_argument("--one", type=int, help=argparse.SUPPRESS)
     args = parser.parse_args()
     torch.set_num_threads(1)
     if args.one is not None:
         return one_trainer_row(args.one, args.updates, args.device)
+    if args.sb3_pairs:
+        return sb3_pairs(args.sb3_pairs, args.updates)
     if args.seeds:
         return seeds_table(args.seeds, args.updates, args.sb3, args.device)
     rows = {"defaults (algo=dqn env=mountaincar)": [], "experiment=mountaincar_dqn_tutorial":
