@@ -54,7 +54,6 @@ class EpsilonGreedyQPolicy(TensorDictSequential):
                       and list(parts[0].in_keys) == ["observation"] and list(parts[0].out_keys) == ["action_value"]
                       and all(e.action_key == "action" and e.action_mask_key is None for e in explorers)
                       and all(isinstance(s, Categorical) and s.mask is None and s.dtype == torch.long for s in specs))
-        self.num_actions = int(specs[0].space.n) if self.fused and specs else None
         self.explorers = explorers
 
     def forward(self, tensordict: TensorDictBase, *args, **kwargs) -> TensorDictBase:
@@ -64,9 +63,10 @@ class EpsilonGreedyQPolicy(TensorDictSequential):
         action = values.argmax(-1)
         chosen = values.gather(-1, action.unsqueeze(-1))
         if exploration_type() in (ExplorationType.RANDOM, None):  # where EGreedyModule explores
-            for explorer in self.explorers:
+            for explorer in self.explorers:  # drawn where EGreedyModule draws them (its eps's, its spec's device)
+                spec = explorer.spec["action"]  # read each call: moving the module to a device may replace it
                 explore = torch.rand(tensordict.shape, device=explorer.eps.device) < explorer.eps
-                uniform = torch.randint(0, self.num_actions, action.shape, device=action.device, dtype=torch.long)
-                action = torch.where(explore, uniform, action)
+                uniform = torch.randint(0, spec.space.n, action.shape, device=spec.device, dtype=spec.dtype)
+                action = torch.where(explore, uniform.to(explorer.eps.device), action)
         tensordict.update({"action_value": values, "chosen_action_value": chosen, "action": action})
         return tensordict
