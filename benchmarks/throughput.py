@@ -221,8 +221,6 @@ def seeds_table(seeds: list[int], updates: int, with_sb3: bool, device: str = "c
     """Every reference is measured just before and just after the trainer's row it divides, and the
     row uses their mean: this machine drifts (SB3 measured 402 updates/s at the start of one run
     and 259 at its end, 15 minutes later), so one reference at the start flattered the first rows."""
-    import subprocess
-
     from conftest import compose_config
 
     cfg = compose_config(SETTINGS)
@@ -236,10 +234,8 @@ def seeds_table(seeds: list[int], updates: int, with_sb3: bool, device: str = "c
         if with_sb3 and k == 1:
             references["sb3"] = partial(sb3_rate, updates)
         before = {name: measure() for name, measure in references.items()}
-        out = subprocess.run([sys.executable, __file__, "--one", str(k), "--updates", str(updates), "--device", device],
-                             capture_output=True, text=True, check=True).stdout
+        rate, rss = trainer_row(k, updates, device)
         after = {name: measure() for name, measure in reversed(references.items())}
-        rate, rss = (float(x) for x in out.split("RESULT")[-1].split())
         p, f = ((before[n] + after[n]) / 2 for n in ("plain", "floor"))
         print(f"| {k} | {rate:.0f} | {p:.0f} ({before['plain']:.0f} / {after['plain']:.0f}) | {rate / p:.2f} | "
               f"{f:.0f} ({before['floor']:.0f} / {after['floor']:.0f}) | {rate / f:.2f} | {rss:.0f} |", flush=True)
@@ -251,18 +247,25 @@ def seeds_table(seeds: list[int], updates: int, with_sb3: bool, device: str = "c
 def sb3_pairs(pairs: int, updates: int) -> None:
     """SB3 and the trainer's K=1 row alternating (each K=1 row in its own process), for the issue's
     "K=1 at SB3's updates/s, measured alternating" bar."""
+    before, ratios = sb3_rate(updates), []
+    for _ in range(pairs):
+        rate, _ = trainer_row(1, updates)
+        after = sb3_rate(updates)
+        ratios.append(rate / ((before + after) / 2))
+        print(f"SB3 {before:.0f}, K=1 {rate:.0f}, SB3 {after:.0f} updates/s: K=1 / their mean {ratios[-1]:.2f}",
+              flush=True)
+        before = after
+    print(f"K=1 / SB3: {', '.join(f'{r:.2f}' for r in ratios)} (median {statistics.median(ratios):.2f})")
+
+
+def trainer_row(members: int, updates: int, device: str = "cpu") -> tuple[float, float]:
+    """`one_trainer_row` in a process of its own: (seed-iterations/s, peak RSS in MB)."""
     import subprocess
 
-    sb3, ours = [sb3_rate(updates)], []
-    for _ in range(pairs):
-        out = subprocess.run([sys.executable, __file__, "--one", "1", "--updates", str(updates)],
-                             capture_output=True, text=True, check=True).stdout
-        ours.append(float(out.split("RESULT")[-1].split()[0]))
-        sb3.append(sb3_rate(updates))
-        print(f"SB3 {sb3[-2]:.0f}, K=1 {ours[-1]:.0f}, SB3 {sb3[-1]:.0f} updates/s: "
-              f"K=1 / their mean {ours[-1] / ((sb3[-2] + sb3[-1]) / 2):.2f}", flush=True)
-    ratios = [o / ((a + b) / 2) for o, a, b in zip(ours, sb3, sb3[1:], strict=False)]
-    print(f"K=1 / SB3: {', '.join(f'{r:.2f}' for r in ratios)} (median {statistics.median(ratios):.2f})")
+    command = [sys.executable, __file__, "--one", str(members), "--updates", str(updates), "--device", device]
+    out = subprocess.run(command, capture_output=True, text=True, check=True).stdout
+    rate, rss = (float(x) for x in out.split("RESULT")[-1].split())
+    return rate, rss
 
 
 def floor_rate(members: int, iterations: int, device: str) -> float:

@@ -7,7 +7,7 @@ _target_: rlpipe.collectors.make_collector
 num_workers: 1
 in_process:
   device: ${device}       # policy, env and batch on one device: the batch carries it, so neither the collector
-                          # (each step) nor the buffer's write casts it again (measured: -0.46 ms per DQN iteration)
+                          # (each step) nor the buffer's write casts it again (measured: collector call + write, 1.95 -> 1.73 ms)
   track_traj_ids: false   # nothing downstream reads trajectory ids; skipping them saves ~15% per batch
   return_same_td: true    # no copy per batch: the trainer consumes each batch before the next is collected
   auto_register_policy_transforms: false  # the agent's env_transforms are already in the env
