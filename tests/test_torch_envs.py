@@ -54,6 +54,29 @@ def test_same_seeds_and_actions_give_gymnasiums_steps_and_resets(name):
     assert episodes > 19 and (terminations > 0 or name != "CartPole-v1")
 
 
+@pytest.mark.parametrize("name", sorted(TORCH_ENVS))
+def test_the_torch_ops_path_steps_as_the_numpy_path(name):
+    """Off the CPU the same `dynamics` runs in torch: run here on CPU tensors, it must follow the
+    NumPy path (Gymnasium's) to float64 rounding, resets included, for 2,000 steps of 4 copies."""
+    envs = [TORCH_ENVS[name](num_envs=4) for _ in range(2)]
+    envs[1].xp = torch  # what a CUDA env runs
+    tds = [env.reset(seed=7) for env in envs]
+    rng = np.random.default_rng(1)
+    for _ in range(2000):
+        if envs[0].num_actions is not None:
+            action = torch.from_numpy(rng.integers(envs[0].num_actions, size=4))
+        else:
+            action = torch.from_numpy(rng.uniform(-2.4, 2.4, size=(4, 1)).astype(np.float32))
+        steps = [env.step_and_maybe_reset(td.set("action", action.clone())) for env, td in zip(envs, tds, strict=True)]
+        (out_np, next_np), (out_torch, next_torch) = steps
+        for key in ("observation", "reward"):
+            torch.testing.assert_close(out_torch["next", key], out_np["next", key], rtol=0, atol=1e-5)
+        for key in ("terminated", "truncated"):
+            assert torch.equal(out_torch["next", key], out_np["next", key])
+        torch.testing.assert_close(envs[1].state, envs[0].state, rtol=0, atol=1e-9)
+        tds = [next_np, next_torch]
+
+
 def test_env_variants_are_plain_keys():
     heavy = TORCH_ENVS["MountainCar-v0"](num_envs=2, gravity=0.005)
     heavy.reset(seed=0)

@@ -6,8 +6,12 @@ copy. Here a step of every copy is a few tensor ops. TorchRL ships only `Pendulu
 so these are ours.
 
 Each env reproduces Gymnasium's exactly, and `tests/test_torch_envs.py` checks it step by step:
-- the state is float64 and every update is Gymnasium's expression in Gymnasium's order; cos and
-  sin are numpy's on the CPU (torch's float64 `cos` differs from libm's in ~0.2% of arguments);
+- the state is float64 and every update is Gymnasium's expression in Gymnasium's order;
+- on the CPU the physics runs in NumPy on views of the state tensors: bitwise Gymnasium's (torch's
+  float64 `cos` differs from libm's in ~0.2% of arguments), and a step of a few copies costs a
+  quarter of the same ops in torch (measured, MountainCar x 4 copies: 26 against 108 us), where
+  TorchRL's per-call cost already dominates; on other devices it runs in torch, as the same code
+  (each env's `dynamics` takes the array module, `np` or `torch`);
 - each copy owns a numpy Generator seeded as Gymnasium seeds an env (`seeding.np_random`), and
   draws its reset state as Gymnasium's `reset` does, so the same seeds give the same episodes;
 - the time limit truncates as Gymnasium's `TimeLimit` (`truncated` once `max_episode_steps`
@@ -19,6 +23,7 @@ from __future__ import annotations
 
 import json
 import math
+from types import ModuleType
 
 import numpy as np
 import torch
@@ -28,24 +33,11 @@ from torchrl.data import Bounded, Categorical, Composite, Unbounded
 from torchrl.envs import EnvBase
 
 
-def _trig(fn: str, x: torch.Tensor) -> torch.Tensor:
-    """numpy's cos/sin on the CPU (bitwise Gymnasium's), torch's on other devices."""
-    if x.device.type == "cpu":
-        return torch.from_numpy(getattr(np, fn)(x.numpy()))
-    return getattr(torch, fn)(x)
-
-
-def _remainder(x: torch.Tensor, y: float) -> torch.Tensor:
-    """numpy's float `%` on the CPU (bitwise Gymnasium's; torch's differs in the last bits)."""
-    if x.device.type == "cpu":
-        return torch.from_numpy(np.remainder(x.numpy(), y))
-    return torch.remainder(x, y)
-
-
 class ClassicControlEnv(EnvBase):
     """`num_envs` copies of one classic-control env, batch [num_envs]. Subclasses give the
     observation bounds, the action count (or `max_action` for a continuous [-max, max] action),
-    `initial_state(rng)`, `dynamics(state, action)` and `observation(state)`."""
+    `initial_state(rng)`, `dynamics(xp, state, action)` and `observation(xp, state)`, where `xp` is
+    the array module the step runs in (`np` on the CPU, else `torch`) and the arrays are its own."""
 
     obs_low: list[float]
     obs_high: list[float]
@@ -70,18 +62,26 @@ class ClassicControlEnv(EnvBase):
         self.state = torch.zeros(num_envs, self.state_size, dtype=torch.float64, device=device)
         self.steps = torch.zeros(num_envs, dtype=torch.int64, device=device)
         self.fresh = torch.ones(num_envs, dtype=torch.bool, device=device)  # reset, not stepped since
+        self.xp = np if self.state.device.type == "cpu" else torch
         self._set_seed(None)
 
     # Gymnasium's reset of one copy: its state drawn from its own Generator (numpy float64).
     def initial_state(self, rng: np.random.Generator) -> np.ndarray:
         raise NotImplementedError
 
-    def dynamics(self, state: torch.Tensor, action: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    def dynamics(self, xp: ModuleType, state, action) -> tuple:
         """(next state, reward [num_envs] float64, terminated [num_envs]) for every copy."""
         raise NotImplementedError
 
-    def observation(self, state: torch.Tensor) -> torch.Tensor:
-        return state.float()  # Gymnasium's np.array(state, dtype=np.float32)
+    def observation(self, xp: ModuleType, state):
+        return xp.asarray(state, dtype=xp.float32)  # Gymnasium's np.array(state, dtype=np.float32)
+
+    def _array(self, x: torch.Tensor):
+        """A tensor as the step's array: on the CPU a NumPy view of it (no copy), else itself."""
+        return x.detach().numpy() if self.xp is np else x
+
+    def _tensor(self, x) -> torch.Tensor:
+        return torch.from_numpy(x) if self.xp is np else x
 
     def _set_seed(self, seed: int | list[int] | None) -> None:
         """Copy i is seeded `seed + i` (Gymnasium's vector seeding), or `seed[i]` from a list, and
@@ -116,20 +116,21 @@ class ClassicControlEnv(EnvBase):
             self._reset_copies(list(range(self.num_envs)) if mask is None
                                else mask.reshape(-1).nonzero().flatten().tolist())
         false = torch.zeros(self.num_envs, 1, dtype=torch.bool, device=self.device)
-        return TensorDict({"observation": self.observation(self.state), "done": false, "terminated": false.clone(),
+        observation = self._tensor(self.observation(self.xp, self._array(self.state)))
+        return TensorDict({"observation": observation, "done": false, "terminated": false.clone(),
                            "truncated": false.clone()}, batch_size=self.batch_size, device=self.device)
 
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
-        self.state, reward, terminated = self.dynamics(self.state, tensordict.get("action"))
-        self.steps += 1
+        xp = self.xp
+        state, reward, terminated = self.dynamics(xp, self._array(self.state), self._array(tensordict.get("action")))
+        steps = self._array(self.steps)
+        steps += 1  # in place: on the CPU through the view
         self.fresh.fill_(False)
-        terminated = terminated.unsqueeze(-1)
-        truncated = (self.steps >= self.max_episode_steps).unsqueeze(-1)
-        reward = reward.to(torch.float32).unsqueeze(-1)
-        return TensorDict({"observation": self.observation(self.state), "reward": reward,
-                           "done": terminated | truncated,
-                           "terminated": terminated, "truncated": truncated},
-                          batch_size=self.batch_size, device=self.device)
+        self.state = self._tensor(state)
+        terminated, truncated = terminated[:, None], (steps >= self.max_episode_steps)[:, None]
+        out = {"observation": self.observation(xp, state), "reward": xp.asarray(reward, dtype=xp.float32)[:, None],
+               "done": terminated | truncated, "terminated": terminated, "truncated": truncated}
+        return TensorDict({k: self._tensor(v) for k, v in out.items()}, batch_size=self.batch_size, device=self.device)
 
     # Exact resume (rlpipe/env_state.py): the state, the step counters and every copy's Generator.
     def snapshot(self) -> dict:
@@ -159,15 +160,15 @@ class MountainCarEnv(ClassicControlEnv):
     def initial_state(self, rng):
         return np.array([rng.uniform(low=-0.6, high=-0.4), 0])
 
-    def dynamics(self, state, action):
+    def dynamics(self, xp, state, action):
         position, velocity = state[:, 0], state[:, 1]
-        push = (action - 1).to(torch.float64) * self.force
-        velocity = velocity + (push + _trig("cos", 3 * position) * (-self.gravity))
-        velocity = velocity.clamp(-self.max_speed, self.max_speed)
-        position = (position + velocity).clamp(self.min_position, self.max_position)
-        velocity = torch.where((position == self.min_position) & (velocity < 0), 0.0, velocity)
+        push = xp.asarray(action - 1, dtype=xp.float64) * self.force
+        velocity = velocity + (push + xp.cos(3 * position) * (-self.gravity))
+        velocity = xp.clip(velocity, -self.max_speed, self.max_speed)
+        position = xp.clip(position + velocity, self.min_position, self.max_position)
+        velocity = xp.where((position == self.min_position) & (velocity < 0), 0.0, velocity)
         terminated = (position >= self.goal_position) & (velocity >= self.goal_velocity)
-        return torch.stack([position, velocity], -1), torch.full_like(position, -1.0), terminated
+        return xp.stack([position, velocity], -1), xp.full_like(position, -1.0), terminated
 
 
 class CartPoleEnv(ClassicControlEnv):
@@ -190,10 +191,10 @@ class CartPoleEnv(ClassicControlEnv):
     def initial_state(self, rng):
         return rng.uniform(low=-0.05, high=0.05, size=(4,))
 
-    def dynamics(self, state, action):
-        x, x_dot, theta, theta_dot = state.unbind(-1)
-        force = torch.where(action == 1, self.force_mag, -self.force_mag).to(torch.float64)
-        costheta, sintheta = _trig("cos", theta), _trig("sin", theta)
+    def dynamics(self, xp, state, action):
+        x, x_dot, theta, theta_dot = state[:, 0], state[:, 1], state[:, 2], state[:, 3]
+        force = xp.asarray(xp.where(action == 1, self.force_mag, -self.force_mag), dtype=xp.float64)
+        costheta, sintheta = xp.cos(theta), xp.sin(theta)
         temp = (force + self.polemass_length * (theta_dot * theta_dot) * sintheta) / self.total_mass
         thetaacc = (self.gravity * sintheta - costheta * temp) / (
             self.length * (4.0 / 3.0 - self.masspole * (costheta * costheta) / self.total_mass)
@@ -203,7 +204,7 @@ class CartPoleEnv(ClassicControlEnv):
         theta, theta_dot = theta + self.tau * theta_dot, theta_dot + self.tau * thetaacc
         terminated = ((x < -self.x_threshold) | (x > self.x_threshold) | (theta < -self.theta_threshold_radians)
                       | (theta > self.theta_threshold_radians))
-        return torch.stack([x, x_dot, theta, theta_dot], -1), torch.ones_like(x), terminated
+        return xp.stack([x, x_dot, theta, theta_dot], -1), xp.ones_like(x), terminated
 
 
 class PendulumEnv(ClassicControlEnv):
@@ -221,18 +222,18 @@ class PendulumEnv(ClassicControlEnv):
         high = np.array([np.pi, 1.0])
         return rng.uniform(low=-high, high=high)
 
-    def observation(self, state):
-        return torch.stack([_trig("cos", state[:, 0]), _trig("sin", state[:, 0]), state[:, 1]], -1).float()
+    def observation(self, xp, state):
+        return xp.asarray(xp.stack([xp.cos(state[:, 0]), xp.sin(state[:, 0]), state[:, 1]], -1), dtype=xp.float32)
 
-    def dynamics(self, state, action):
+    def dynamics(self, xp, state, action):
         th, thdot = state[:, 0], state[:, 1]
-        u = action[:, 0].to(torch.float32).clamp(-self.max_torque, self.max_torque)
-        normalized = _remainder(th + np.pi, 2 * np.pi) - np.pi
-        costs = normalized * normalized + 0.1 * (thdot * thdot) + (0.001 * (u * u)).double()
-        accel = 3 * self.g / (2 * self.l) * _trig("sin", th) + (3.0 / (self.m * self.l**2) * u).double()
-        newthdot = (thdot + accel * self.dt).clamp(-self.max_speed, self.max_speed)
+        u = xp.clip(xp.asarray(action[:, 0], dtype=xp.float32), -self.max_torque, self.max_torque)
+        normalized = xp.remainder(th + np.pi, 2 * np.pi) - np.pi
+        costs = normalized * normalized + 0.1 * (thdot * thdot) + xp.asarray(0.001 * (u * u), dtype=xp.float64)
+        accel = 3 * self.g / (2 * self.l) * xp.sin(th) + xp.asarray(3.0 / (self.m * self.l**2) * u, dtype=xp.float64)
+        newthdot = xp.clip(thdot + accel * self.dt, -self.max_speed, self.max_speed)
         newth = th + newthdot * self.dt
-        return torch.stack([newth, newthdot], -1), -costs, torch.zeros_like(th, dtype=torch.bool)
+        return xp.stack([newth, newthdot], -1), -costs, xp.zeros_like(th, dtype=xp.bool)
 
 
 class AcrobotEnv(ClassicControlEnv):
@@ -250,53 +251,54 @@ class AcrobotEnv(ClassicControlEnv):
     def initial_state(self, rng):
         return rng.uniform(low=-0.1, high=0.1, size=(4,)).astype(np.float32)  # Gymnasium's reset state is float32
 
-    def observation(self, state):
+    def observation(self, xp, state):
         def ob(s):
             s0, s1 = s[:, 0], s[:, 1]
-            return torch.stack([_trig("cos", s0), _trig("sin", s0), _trig("cos", s1), _trig("sin", s1),
-                                s[:, 2], s[:, 3]], -1).float()
+            return xp.asarray(xp.stack([xp.cos(s0), xp.sin(s0), xp.cos(s1), xp.sin(s1), s[:, 2], s[:, 3]], -1),
+                              dtype=xp.float32)
 
         out = ob(state)
-        if bool(self.fresh.any()):  # a float32 reset state: Gymnasium's cos and sin run in float32 on it
-            out[self.fresh] = ob(state[self.fresh].float())
+        fresh = self._array(self.fresh)
+        if bool(fresh.any()):  # a float32 reset state: Gymnasium's cos and sin run in float32 on it
+            out[fresh] = ob(xp.asarray(state[fresh], dtype=xp.float32))
         return out
 
     @staticmethod
-    def _dsdt(s: torch.Tensor) -> torch.Tensor:
+    def _dsdt(xp, s):
         m1 = m2 = l1 = I1 = I2 = 1.0
         lc1 = lc2 = 0.5
         g = 9.8
         a, theta1, theta2, dtheta1, dtheta2 = s[:, 4], s[:, 0], s[:, 1], s[:, 2], s[:, 3]
-        cos2, sin2 = _trig("cos", theta2), _trig("sin", theta2)
+        cos2, sin2 = xp.cos(theta2), xp.sin(theta2)
         d1 = m1 * lc1**2 + m2 * (l1**2 + lc2**2 + 2 * l1 * lc2 * cos2) + I1 + I2
         d2 = m2 * (lc2**2 + l1 * lc2 * cos2) + I2
-        phi2 = m2 * lc2 * g * _trig("cos", theta1 + theta2 - math.pi / 2.0)
+        phi2 = m2 * lc2 * g * xp.cos(theta1 + theta2 - math.pi / 2.0)
         phi1 = (-m2 * l1 * lc2 * (dtheta2 * dtheta2) * sin2 - 2 * m2 * l1 * lc2 * dtheta2 * dtheta1 * sin2
-                + (m1 * lc1 + m2 * l1) * g * _trig("cos", theta1 - math.pi / 2) + phi2)
+                + (m1 * lc1 + m2 * l1) * g * xp.cos(theta1 - math.pi / 2) + phi2)
         ddtheta2 = (a + d2 / d1 * phi1 - m2 * l1 * lc2 * (dtheta1 * dtheta1) * sin2 - phi2) / (
             m2 * lc2**2 + I2 - (d2 * d2) / d1)
         ddtheta1 = -(d2 * ddtheta2 + phi1) / d1
-        return torch.stack([dtheta1, dtheta2, ddtheta1, ddtheta2, torch.zeros_like(a)], -1)
+        return xp.stack([dtheta1, dtheta2, ddtheta1, ddtheta2, xp.zeros_like(a)], -1)
 
-    def dynamics(self, state, action):
-        torque = action.to(torch.float64) - 1.0  # AVAIL_TORQUE = [-1, 0, 1]
-        y0 = torch.cat([state, torque.unsqueeze(-1)], -1)
+    def dynamics(self, xp, state, action):
+        torque = xp.asarray(action, dtype=xp.float64) - 1.0  # AVAIL_TORQUE = [-1, 0, 1]
+        y0 = xp.concatenate([state, torque[:, None]], -1)
         dt = self.dt
         dt2 = dt / 2.0
-        k1 = self._dsdt(y0)
-        k2 = self._dsdt(y0 + dt2 * k1)
-        k3 = self._dsdt(y0 + dt2 * k2)
-        k4 = self._dsdt(y0 + dt * k3)
-        ns = (y0 + dt / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4))[:, :4].clone()
+        k1 = self._dsdt(xp, y0)
+        k2 = self._dsdt(xp, y0 + dt2 * k1)
+        k3 = self._dsdt(xp, y0 + dt2 * k2)
+        k4 = self._dsdt(xp, y0 + dt * k3)
+        ns = xp.asarray((y0 + dt / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4))[:, :4], copy=True)
         for i in (0, 1):  # Gymnasium's wrap: subtract / add 2 pi until inside [-pi, pi]
             while bool((ns[:, i] > math.pi).any()):
-                ns[:, i] = torch.where(ns[:, i] > math.pi, ns[:, i] - 2 * math.pi, ns[:, i])
+                ns[:, i] = xp.where(ns[:, i] > math.pi, ns[:, i] - 2 * math.pi, ns[:, i])
             while bool((ns[:, i] < -math.pi).any()):
-                ns[:, i] = torch.where(ns[:, i] < -math.pi, ns[:, i] + 2 * math.pi, ns[:, i])
-        ns[:, 2] = ns[:, 2].clamp(-self.max_vel_1, self.max_vel_1)
-        ns[:, 3] = ns[:, 3].clamp(-self.max_vel_2, self.max_vel_2)
-        terminated = -_trig("cos", ns[:, 0]) - _trig("cos", ns[:, 1] + ns[:, 0]) > 1.0
-        return ns, torch.where(terminated, 0.0, -1.0).to(torch.float64), terminated
+                ns[:, i] = xp.where(ns[:, i] < -math.pi, ns[:, i] + 2 * math.pi, ns[:, i])
+        ns[:, 2] = xp.clip(ns[:, 2], -self.max_vel_1, self.max_vel_1)
+        ns[:, 3] = xp.clip(ns[:, 3], -self.max_vel_2, self.max_vel_2)
+        terminated = -xp.cos(ns[:, 0]) - xp.cos(ns[:, 1] + ns[:, 0]) > 1.0
+        return ns, xp.asarray(xp.where(terminated, 0.0, -1.0), dtype=xp.float64), terminated
 
 
 # Gymnasium ids with a torch port (env.backend=torch).
