@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import copy
+import pickle
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -75,6 +78,22 @@ def test_the_torch_ops_path_steps_as_the_numpy_path(name):
             assert torch.equal(out_torch["next", key], out_np["next", key])
         torch.testing.assert_close(envs[1].state, envs[0].state, rtol=0, atol=1e-9)
         tds = [next_np, next_torch]
+
+
+@pytest.mark.parametrize("duplicate", [lambda env: pickle.loads(pickle.dumps(env)), copy.deepcopy],
+                         ids=["pickle", "deepcopy"])
+def test_a_torch_env_copies_and_steps_on_as_the_original(duplicate):
+    """Worker processes and Ray get envs by pickling; a copy must carry the state and generators."""
+    env = TORCH_ENVS["CartPole-v1"](num_envs=3)
+    td = env.reset(seed=5)
+    clone = duplicate(env)
+    action, ended = torch.tensor([0, 1, 1]), False
+    for _ in range(40):  # past episode ends: the copies' resets draw from their own generators
+        out, td = env.step_and_maybe_reset(td.set("action", action))
+        out_clone, _ = clone.step_and_maybe_reset(out.exclude("next").clone())
+        assert torch.equal(out_clone["next", "observation"], out["next", "observation"])
+        ended |= bool(out["next", "done"].any())
+    assert ended
 
 
 def test_env_variants_are_plain_keys():

@@ -62,8 +62,17 @@ class ClassicControlEnv(EnvBase):
         self.state = torch.zeros(num_envs, self.state_size, dtype=torch.float64, device=device)
         self.steps = torch.zeros(num_envs, dtype=torch.int64, device=device)
         self.fresh = torch.ones(num_envs, dtype=torch.bool, device=device)  # reset, not stepped since
-        self.xp = np if self.state.device.type == "cpu" else torch
+        self._numpy = self.state.device.type == "cpu"  # a flag, not the module: envs must pickle
         self._set_seed(None)
+
+    @property
+    def xp(self) -> ModuleType:
+        """The array module a step runs in: NumPy on the CPU, torch elsewhere."""
+        return np if self._numpy else torch
+
+    @xp.setter
+    def xp(self, module: ModuleType) -> None:
+        self._numpy = module is np
 
     # Gymnasium's reset of one copy: its state drawn from its own Generator (numpy float64).
     def initial_state(self, rng: np.random.Generator) -> np.ndarray:
