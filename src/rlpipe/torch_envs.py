@@ -1,8 +1,8 @@
-"""Classic-control envs as batched TorchRL `EnvBase`s in torch (`env.backend: torch`).
+"""Classic-control envs as batched TorchRL `EnvBase`s on torch tensors (`env.backend: torch`).
 
 TorchRL's per-call cost is fixed, so stepping K members x N copies in one call pays off only if the
 physics of all copies is cheap: a Python loop over Gymnasium copies costs ~17 us per MountainCar
-copy. Here a step of every copy is a few tensor ops. TorchRL ships only `PendulumEnv` in this form,
+copy. Here a step of every copy is a few array ops. TorchRL ships only `PendulumEnv` in this form,
 so these are ours.
 
 Each env reproduces Gymnasium's exactly, and `tests/test_torch_envs.py` checks it step by step:
