@@ -17,9 +17,10 @@ from omegaconf import DictConfig
 
 from rlpipe import quiet_third_party
 from rlpipe.envs import make_env
+from rlpipe.errors import AgentLoadError
 from rlpipe.evaluation import episode_std, random_policy, run_episodes, successes
 from rlpipe.run_outputs import versions, write_json
-from rlpipe.saved_agents import PRETRAINED_DIR, AgentLoadError, load_agent
+from rlpipe.saved_agents import PRETRAINED_DIR, load_agent
 from rlpipe.video import record_episodes
 
 quiet_third_party()

@@ -14,8 +14,8 @@ import hydra
 from omegaconf import DictConfig
 
 from rlpipe import quiet_third_party
-from rlpipe.agent import ConfigError, TrainingInterrupted
 from rlpipe.config import check_config
+from rlpipe.errors import ConfigError, TrainingInterrupted
 from rlpipe.search import check_search, prepare, run_optuna, write_results
 
 quiet_third_party()

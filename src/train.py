@@ -13,8 +13,8 @@ from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig
 
 from rlpipe import quiet_third_party
-from rlpipe.agent import CollectorFailed, ConfigError, TrainingDiverged, TrainingInterrupted
 from rlpipe.config import saved_config
+from rlpipe.errors import CollectorFailed, ConfigError, TrainingDiverged, TrainingInterrupted
 from rlpipe.run_outputs import RUN_LOG, attach_run_log
 from rlpipe.trainer import train
 

@@ -146,7 +146,7 @@ def test_a2c_update_runs_through_the_trainers_update_step():
 
 
 def test_actor_that_does_not_fit_the_action_space_is_refused():
-    from rlpipe.agent import ConfigError
+    from rlpipe.errors import ConfigError
 
     with pytest.raises(ConfigError, match="does not fit this env's discrete actions"):
         _agent("cartpole", ["algo.actor.distribution=normal"])

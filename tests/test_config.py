@@ -6,8 +6,8 @@ import pytest
 from omegaconf import OmegaConf
 
 from conftest import ROOT, SMALL, compose_config, run_train
-from rlpipe.agent import ConfigError
 from rlpipe.config import check_config
+from rlpipe.errors import ConfigError
 
 
 @pytest.mark.parametrize("overrides", [
@@ -140,7 +140,7 @@ def test_dqn_on_continuous_actions_is_one_line(tmp_path):
 
 @pytest.mark.parametrize("override", ["env.reward_shaping.position_coef=nan", "algo.lr=inf", "algo.gamma=-inf"])
 def test_non_finite_values_are_refused_before_anything_runs(tmp_path, override):
-    from rlpipe.agent import ConfigError
+    from rlpipe.errors import ConfigError
     from rlpipe.trainer import train
 
     with pytest.raises(ConfigError, match=r"is not a finite number"):

@@ -103,7 +103,7 @@ def test_replay_draws_gather_the_same_rows_as_torchrls_storage():
 
 
 def test_dqn_refuses_continuous_actions():
-    from rlpipe.agent import ConfigError
+    from rlpipe.errors import ConfigError
 
     cfg = compose_config(["env=mountaincar", "env.num_envs=1", "env.name=MountainCarContinuous-v0",
                           "env.backend=gymnasium", "env.reward_shaping=null", "env.max_episode_steps=999"])

@@ -67,8 +67,8 @@ def test_potential_based_shaping_adds_gamma_phi_next_minus_phi_and_nothing_at_a_
 def test_shaping_form_is_bonus_or_potential():
     import pytest
 
-    from rlpipe.agent import ConfigError
     from rlpipe.envs import MountainCarShaping
+    from rlpipe.errors import ConfigError
 
     with pytest.raises(ConfigError, match="bonus or potential"):
         MountainCarShaping(form="potental")
@@ -123,7 +123,7 @@ def test_observation_normalisation_maps_bounds_to_unit_box_after_shaping():
 def test_normalisation_refuses_unbounded_observations():
     import pytest
 
-    from rlpipe.agent import ConfigError
+    from rlpipe.errors import ConfigError
 
     cfg = compose_config(["env=cartpole", "env.num_envs=1", "env.normalize_observations=true", GYM])
     with pytest.raises(ConfigError, match="bounded observation space"):

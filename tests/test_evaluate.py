@@ -16,7 +16,8 @@ from conftest import CONF, ROOT, SMALL, run_train
 sys.path.insert(0, str(ROOT / "src"))
 from evaluate import evaluate  # noqa: E402
 from rlpipe.envs import make_env  # noqa: E402
-from rlpipe.saved_agents import AgentLoadError, load_agent, pretrained_names  # noqa: E402
+from rlpipe.errors import AgentLoadError  # noqa: E402
+from rlpipe.saved_agents import load_agent, pretrained_names  # noqa: E402
 
 
 def eval_config(overrides: list[str]):

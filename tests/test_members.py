@@ -304,7 +304,7 @@ def test_several_seeds_with_worker_processes(tmp_path, overrides):
 
 
 def test_several_seeds_refuse_what_they_cannot_do_in_one_line(tmp_path):
-    from rlpipe.agent import ConfigError
+    from rlpipe.errors import ConfigError
 
     with pytest.raises(ConfigError, match="num_seeds=0"):
         train(compose_config([*SMALL, "num_seeds=0"]), tmp_path / "c")

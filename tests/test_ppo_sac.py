@@ -11,8 +11,8 @@ import torch
 from hydra.utils import get_method
 
 from conftest import ROOT, SMALL, compose_config
-from rlpipe.agent import ConfigError
 from rlpipe.envs import make_env
+from rlpipe.errors import ConfigError
 from rlpipe.schedules import LinearAnneal
 from rlpipe.trainer import train
 

@@ -10,9 +10,9 @@ import torch
 from hydra.utils import instantiate
 
 from conftest import SMALL, compose_config, run_train
-from rlpipe.agent import CollectorFailed, ConfigError
 from rlpipe.config import check_config
 from rlpipe.envs import make_env
+from rlpipe.errors import CollectorFailed, ConfigError
 
 # One test process at a time starts a local Ray (pyproject: --dist loadgroup): two Ray clusters on 2
 # cores, beside the other tests, slowed a Ray test from ~50 s to over 6 min.

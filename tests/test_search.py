@@ -16,7 +16,7 @@ import optuna
 import pytest
 
 from conftest import ROOT, SMALL, compose_config
-from rlpipe.agent import TrainingStopped
+from rlpipe.errors import TrainingStopped
 from rlpipe.run_outputs import read_metrics
 from rlpipe.search import STUDY_FILE, iqm
 from rlpipe.trainer import train

@@ -11,8 +11,8 @@ import pytest
 import torch
 
 from conftest import SMALL, compose_config
-from rlpipe.agent import ConfigError
 from rlpipe.envs import make_env
+from rlpipe.errors import ConfigError
 from rlpipe.run_outputs import read_metrics
 from rlpipe.torch_envs import TORCH_ENVS
 

@@ -136,7 +136,7 @@ def test_default_sweep_dir_is_under_outputs():
 
 def test_a_nan_loss_stops_the_run_and_keeps_the_last_good_checkpoint(tmp_path, monkeypatch):
     import rlpipe.trainer as trainer
-    from rlpipe.agent import TrainingDiverged
+    from rlpipe.errors import TrainingDiverged
 
     real = trainer.make_update
     calls = {"n": 0}
@@ -228,7 +228,7 @@ def test_runs_started_together_each_get_their_own_directory(tmp_path):
 
 
 def test_a_new_run_never_writes_into_a_directory_holding_a_run(tmp_path):
-    from rlpipe.agent import ConfigError
+    from rlpipe.errors import ConfigError
 
     cfg = _small_cfg(["trainer.iterations=50", "trainer.eval_every=50"])
     train(cfg, tmp_path / "run")
@@ -285,7 +285,7 @@ def test_init_from_starts_every_member_from_a_shipped_policy_and_its_target_too(
     ("no/such/run", "is not a run directory"),
 ])
 def test_init_from_refuses_another_algorithm_or_network_in_one_line(tmp_path, source, message):
-    from rlpipe.agent import ConfigError
+    from rlpipe.errors import ConfigError
 
     cfg = compose_config([*SMALL, "env=cartpole", *GENERIC_DQN, f"init_from={source}"])
     with pytest.raises(ConfigError, match=message):

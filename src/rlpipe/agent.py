@@ -23,36 +23,6 @@ from torchrl.objectives import LossModule, TargetNetUpdater
 from rlpipe.members import split_member_draw
 
 
-class ConfigError(ValueError):
-    """A config value that cannot work; the message names the key and what is allowed."""
-
-
-class TrainingDiverged(RuntimeError):
-    """A non-finite loss or parameter; the message names the iteration and the value."""
-
-
-class CollectorFailed(RuntimeError):
-    """The collector stopped with an error (e.g. a worker died); the message names the last checkpoint."""
-
-
-class TrainingStopped(RuntimeError):
-    """The run's `on_evaluate` callback asked it to stop (e.g. a search pruned the trial): it stopped
-    at that evaluation, after a checkpoint, without the final evaluation. `frames`: all members'."""
-
-    def __init__(self, message: str, frames: int):
-        super().__init__(message)
-        self.frames = frames
-
-
-class TrainingInterrupted(RuntimeError):
-    """SIGINT or SIGTERM: a checkpoint was saved; the message says how to resume. The process exits
-    with 128 + the signal's number (130, 143), as a shell reports a process the signal stopped."""
-
-    def __init__(self, message: str, signum: int):
-        super().__init__(message)
-        self.signum = signum
-
-
 @dataclass
 class Agent:
     policy: TensorDictModuleBase  # deterministic: evaluation and deployment

@@ -10,7 +10,7 @@ import math
 
 from omegaconf import DictConfig, OmegaConf
 
-from rlpipe.agent import ConfigError
+from rlpipe.errors import ConfigError
 from rlpipe.schema import ALGO_SCHEMAS, Config, EnvConfig, TrainerConfig, unknown_key
 
 

@@ -22,7 +22,7 @@ from torchrl.envs import (
     TransformedEnv,
 )
 
-from rlpipe.agent import ConfigError
+from rlpipe.errors import ConfigError
 from rlpipe.torch_envs import TORCH_ENVS
 
 

@@ -324,7 +324,7 @@ class MemberSampler(Sampler):
         rows = index.numel() // self.members
         if self.rows is None:
             if self.capacity % (self.members * rows):
-                from rlpipe.agent import ConfigError
+                from rlpipe.errors import ConfigError
 
                 raise ConfigError(f"the replay buffer's size per member ({self.capacity // self.members}) must be a "
                                   f"multiple of each member's frames per batch ({rows}) with several seeds")

@@ -21,8 +21,8 @@ from torchrl.modules import (
 )
 from torchrl.modules.utils import get_primers_from_module
 
-from rlpipe.agent import ConfigError
 from rlpipe.envs import is_discrete, observation_size
+from rlpipe.errors import ConfigError
 from rlpipe.members import StackedLinear, StackedRNNParameters, build_members
 from rlpipe.networks import ACTIVATIONS, mlp, trunk
 

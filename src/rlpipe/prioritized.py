@@ -15,7 +15,7 @@ from typing import Any
 import torch
 from torchrl.data.replay_buffers.samplers import Sampler
 
-from rlpipe.agent import ConfigError
+from rlpipe.errors import ConfigError
 
 
 class SumTrees:

@@ -18,13 +18,10 @@ from rlpipe import observation_stats
 from rlpipe.agent import Agent
 from rlpipe.config import saved_config
 from rlpipe.envs import make_env
+from rlpipe.errors import AgentLoadError
 from rlpipe.run_outputs import last_checkpoint, load_checkpoint
 
 PRETRAINED_DIR = Path(__file__).resolve().parent / "pretrained"
-
-
-class AgentLoadError(ValueError):
-    """A run, checkpoint or pretrained name that cannot give an agent; the message says why."""
 
 
 @dataclass

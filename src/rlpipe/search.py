@@ -23,7 +23,7 @@ import numpy as np
 import optuna
 from omegaconf import DictConfig, OmegaConf
 
-from rlpipe.agent import ConfigError, TrainingInterrupted, TrainingStopped
+from rlpipe.errors import ConfigError, TrainingInterrupted, TrainingStopped
 
 STUDY_FILE = "study.journal"
 

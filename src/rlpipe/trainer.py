@@ -33,16 +33,10 @@ from omegaconf import DictConfig, OmegaConf
 from tqdm import tqdm
 
 from rlpipe import env_state, observation_stats
-from rlpipe.agent import (
-    Agent,
-    CollectorFailed,
-    ConfigError,
-    TrainingDiverged,
-    TrainingInterrupted,
-    TrainingStopped,
-)
+from rlpipe.agent import Agent
 from rlpipe.config import check_config, compile_options
 from rlpipe.envs import make_env
+from rlpipe.errors import CollectorFailed, ConfigError, TrainingDiverged, TrainingInterrupted, TrainingStopped
 from rlpipe.evaluation import episode_returns, episode_std, random_policy
 from rlpipe.members import (
     clip_grad_norm_per_member,
@@ -404,7 +398,8 @@ def start_from(agent: Agent, source: str, algo: str, parts: str = "all") -> dict
     the policy alone. The rest (optimizer, exploration, replay) starts fresh as the config says, and
     target networks copy the loaded weights. A network of another shape is refused in one line.
     Returns the observation statistics the policy was trained with (None if it had none)."""
-    from rlpipe.saved_agents import AgentLoadError, initial_weights
+    from rlpipe.errors import AgentLoadError
+    from rlpipe.saved_agents import initial_weights
 
     try:
         state = initial_weights(source, algo)
@@ -452,7 +447,8 @@ def claim(run_dir: Path) -> None:
 def newest_readable_checkpoint(ckpt_dir: Path, run_dir: Path) -> tuple[Path, dict]:
     """The newest checkpoint that reads back as one; a corrupt, truncated or crafted newer one is
     named in one line and set aside (renamed `*.unreadable`), and the one before it is tried."""
-    from rlpipe.saved_agents import AgentLoadError, read_checkpoint
+    from rlpipe.errors import AgentLoadError
+    from rlpipe.saved_agents import read_checkpoint
 
     candidates = sorted(ckpt_dir.glob("iter_*.pt"), reverse=True)
     if not candidates:

@@ -14,8 +14,9 @@ from torchrl.envs import EnvBase, ExplorationType
 from torchrl.modules import DistributionalQValueActor, EGreedyModule, NoisyLinear, QValueActor, reset_noise
 from torchrl.objectives import DistributionalDQNLoss, DQNLoss, HardUpdate, SoftUpdate, ValueEstimators
 
-from rlpipe.agent import Agent, ConfigError
+from rlpipe.agent import Agent
 from rlpipe.envs import is_discrete, observation_size
+from rlpipe.errors import ConfigError
 from rlpipe.exploration import EpsilonGreedyQPolicy, LinearEGreedyModule
 from rlpipe.members import build_members
 from rlpipe.networks import DistributionalQNetwork, DuelingQNetwork, init_tf_agents_q_network, mlp

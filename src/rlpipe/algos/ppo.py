@@ -13,7 +13,8 @@ from torchrl.envs import EnvBase
 from torchrl.objectives import ClipPPOLoss
 from torchrl.objectives.value import GAE
 
-from rlpipe.agent import Agent, ConfigError
+from rlpipe.agent import Agent
+from rlpipe.errors import ConfigError
 from rlpipe.policies import RECURRENT, actor_critic
 from rlpipe.schedules import LinearAnneal
 

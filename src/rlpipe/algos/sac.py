@@ -13,8 +13,9 @@ from torchrl.envs import EnvBase, InitTracker
 from torchrl.modules import OrnsteinUhlenbeckProcessModule, ProbabilisticActor, TanhNormal
 from torchrl.objectives import SACLoss, SoftUpdate, ValueEstimators
 
-from rlpipe.agent import Agent, ConfigError
+from rlpipe.agent import Agent
 from rlpipe.envs import is_discrete, observation_size
+from rlpipe.errors import ConfigError
 from rlpipe.members import build_members
 from rlpipe.networks import mlp
 from rlpipe.replay import transition_postproc, transition_replay_buffer
