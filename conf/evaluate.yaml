@@ -10,6 +10,7 @@ defaults:
 run: null           # a run directory, finished or still running
 pretrained: null    # or a shipped agent (src/rlpipe/pretrained/): dqn_mountaincar, a2c_lunarlander_continuous, a2c_cartpole
 checkpoint: latest  # latest: newest checkpoints/iter_*.pt | best: best_policy.pt | validated: validated_policy.pt | a checkpoint file
+                    # (latest of a member, run=<run>/seed_<s>: its slice of the run's ../checkpoints/iter_*.pt)
 policy: trained     # trained | random (the uniform random baseline, same report)
 episodes: 100
 seed: null          # episode i is seeded seed + i; null: the run's seed + 2 (its own final evaluation)

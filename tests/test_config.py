@@ -82,6 +82,21 @@ def test_tutorial_experiment_is_the_tutorial_as_it_ran():
     ("algo.distributional.enabled=true algo.double_dqn=false", "algo.double_dqn"),
     ("algo.q_network.noisy=true", "algo.q_network.init"),  # the tutorial's init: not for noisy layers
     ("env.reward_shaping.form=potental", "env.reward_shaping.form"),
+    # Ranges declared with the schema (rlpipe/schema.py) that nothing checked before:
+    ("algo.prioritized_replay.alpha=-1", "algo.prioritized_replay.alpha"),
+    ("algo.prioritized_replay.beta=1.5", "algo.prioritized_replay.beta"),
+    ("algo.prioritized_replay.eps=0", "algo.prioritized_replay.eps"),
+    ("seed=-1", "seed"), ("trainer.keep_checkpoints=0", "trainer.keep_checkpoints"),
+    ("trainer.torch_threads=0", "trainer.torch_threads"), ("algo.loss_function=l3", "algo.loss_function"),
+    ("algo.q_network.init=xavier", "algo.q_network.init"), ("algo.q_network.num_cells=[]", "algo.q_network.num_cells"),
+    ("env.success=always", "env.success"), ("env.plot_ylim=[0,0]", "env.plot_ylim"),
+    ("algo=a2c algo.critic_coef=-1", "algo.critic_coef"),
+    ("algo=a2c algo.actor.distribution=beta", "algo.actor.distribution"),
+    ("algo=ppo algo.critic.activation=gelu", "algo.critic.activation"),
+    ("algo=ppo algo.actor.min_scale=0", "algo.actor.min_scale"),
+    ("algo=sac env=pendulum algo.ou_noise.dt=0", "algo.ou_noise.dt"),
+    ("algo=sac env=pendulum algo.actor.lr=0", "algo.actor.lr"),
+    ("algo=sac env=pendulum algo.frames_per_batch=6", "algo.frames_per_batch"),  # not a multiple of 4 copies
 ])
 def test_invalid_values_name_the_key(override, key):
     *context, override = override.split(" ")  # the value under test comes last, after its context
@@ -92,6 +107,18 @@ def test_invalid_values_name_the_key(override, key):
         overrides.append("env.num_envs=4")  # 6 frames cannot be split over 4 copies
     with pytest.raises(ConfigError, match=key.replace(".", r"\.")):
         check_config(compose_config(overrides))
+
+
+def test_a_negative_priority_exponent_is_refused_in_one_line():
+    """It trained before: every numeric key now has its range, declared with its default."""
+    with pytest.raises(ConfigError) as err:
+        check_config(compose_config(["algo.prioritized_replay.alpha=-1"]))
+    assert str(err.value) == "algo.prioritized_replay.alpha=-1.0 is out of range: it must be >= 0"
+
+
+def test_an_unknown_algorithm_name_is_refused():
+    with pytest.raises(ConfigError, match=r"algo.name='td3' is out of range: it must be dqn, a2c, ppo or sac"):
+        check_config(compose_config(["algo.name=td3"]))
 
 
 def test_bad_value_stops_the_run_with_one_line_before_training(tmp_path):

@@ -5,9 +5,5 @@ defaults:
 
 name: LunarLander-v3
 max_episode_steps: 1000
-num_envs: 4
-truncation_is_terminal: false
-normalize_observations: false
-reward_shaping: null
 plot_ylim: [-400, 320]
 success: 200             # evaluation success: an episode return of 200 or more (the "solved" level)

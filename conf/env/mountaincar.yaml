@@ -7,8 +7,6 @@ name: MountainCar-v0
 backend: torch                # rlpipe/torch_envs.py: Gymnasium's dynamics batched in torch, bitwise equal
                               # (tests/test_torch_envs.py) and cheaper per step; gymnasium for Gymnasium's own
 max_episode_steps: 200        # gym's TimeLimit; evaluation episodes end here too
-num_envs: 4                   # copies stepped per collector call (4 frames in one TorchRL call)
-truncation_is_terminal: false # true: time-limit ends count as terminal in training (TF-Agents' wrap_env)
 normalize_observations: true  # observation bounds mapped onto [-1, 1] (position and velocity alike)
 reward_shaping:               # training env only; env.reward_shaping=null switches it off
   _target_: rlpipe.envs.MountainCarShaping

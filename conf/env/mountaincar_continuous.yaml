@@ -6,9 +6,6 @@ defaults:
 
 name: MountainCarContinuous-v0
 max_episode_steps: 999
-num_envs: 4
-truncation_is_terminal: false
 normalize_observations: true  # observation bounds mapped onto [-1, 1], as for MountainCar-v0
-reward_shaping: null
 plot_ylim: [-60, 110]
 success: terminated      # evaluation success: the car reached the flag before the time limit

@@ -6,9 +6,5 @@ defaults:
 name: Pendulum-v1
 backend: torch                # Gymnasium's dynamics batched in torch, bitwise equal (tests/test_torch_envs.py)
 max_episode_steps: 200
-num_envs: 4
-truncation_is_terminal: false
-normalize_observations: false
-reward_shaping: null
 plot_ylim: [-1700, 0]
 success: -200            # evaluation success: an episode return of -200 or more (swung up and held)

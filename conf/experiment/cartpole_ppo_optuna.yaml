@@ -1,6 +1,6 @@
 # @package _global_
 # A small Optuna search over PPO on CartPole (src/search.py), cheap enough to compare pruning
-# against none (README "Searches: does pruning save work?"):
+# against none (docs/benchmarks.md "Searches: does pruning save work?"):
 #   python src/search.py experiment=cartpole_ppo_optuna                          # median pruner
 #   python src/search.py experiment=cartpole_ppo_optuna search.pruner.type=none search.study_name=cartpole_ppo_unpruned
 defaults:
@@ -11,19 +11,14 @@ num_seeds: 2
 trainer:
   iterations: 120        # 120 x 8 copies x 32 steps = 30.7k frames per member: where recipes differ
   eval_every: 10
-  log_every: 10
   checkpoint_every: 40
   compile: false         # a trial is short: compiling the update (~20 s) would cost more than it saves
 
 search:
   study_name: cartpole_ppo
   n_trials: 12
-  objective: mean
-  sampler_seed: 0
   pruner:
-    type: median
     warmup_evaluations: 3
-    startup_trials: 3
   space:
     algo:
       actor:

@@ -1,6 +1,13 @@
 # @package _global_
 # The A2C report (shared/seeds/a2c_lunarlander_continuous_report.txt) as its code runs. Where the
-# code and the prose differ, this follows the code; the prose's value is in the comment.
+# code and the prose differ, this follows the code; the prose's value is in the comment. A2CConfig's
+# defaults (rlpipe/schema.py) are the report's, so only what tuned/a2c_lunarlander_continuous.yaml
+# changes is set back here; also the report's, as A2CConfig gives them: gamma 0.99, critic_coef 0.5
+# (mse(estimated_return, state_v, sample_weight=0.5)), an l2 critic loss, and an mlp actor of
+# [128, 64, 32] (the LSTM variant: algo.actor.network=lstm) and critic of [128, 64].
+# Prose: kernel_regularizer "l2" on the first layer (Keras: 0.01). The training step never adds the
+# layers' regularisation losses, so the code trains without it: actor.l2 and critic.l2 stay 0.0
+# (algo.actor.l2=0.01 for the prose).
 defaults:
   - override /algo: a2c
   - override /env: lunarlander_continuous
@@ -20,22 +27,12 @@ trainer:
 
 algo:
   num_steps: 32
-  gamma: 0.99
   gae_lambda: 1.0       # compute_discounted_cum_return: plain discounted returns, advantage = G - V(s)
   bootstrap: last_state # the code bootstraps with critic(states[-1]), the last state acted in, not the next one
   entropy_coef: 0.01    # ENTROPY_COEF is never given a value in the report: A2CLoss's default
-  critic_coef: 0.5      # mse(estimated_return, state_v, sample_weight=0.5)
-  loss_critic_type: l2
   max_grad_norm: null   # apply_gradients on the raw mean gradients
   lr_end_factor: 1.0
   actor:
-    network: mlp        # the LSTM variant: algo.actor.network=lstm
-    num_cells: [128, 64, 32]
     lr: 5.0e-5
-    # Prose: kernel_regularizer "l2" on the first layer (Keras: 0.01). The training step never adds
-    # the layers' regularisation losses, so the code trains without it (algo.actor.l2=0.01 for the prose).
-    l2: 0.0
   critic:
-    num_cells: [128, 64]
     lr: 1.0e-2
-    l2: 0.0             # as for the actor

@@ -7,13 +7,13 @@
 # loss, gradient norm 10), laid out as this trainer steps it: 4 env copies per iteration and 2
 # gradient steps, so the same 0.5 updates per env step; with the tutorial's reward shaping
 # (conf/env/mountaincar.yaml) on the training env, and 3-step returns (algo.n_steps), which took it
-# from IQM -105.2 to -98.9 over seeds 0-4 (README "MountainCar in 120k env steps").
+# from IQM -105.2 to -98.9 over seeds 0-4 (docs/algorithms/dqn.md "MountainCar in 120k env steps:
+# `experiment=mountaincar_dqn_120k`").
 defaults:
   - override /algo: dqn
   - override /env: mountaincar
 
 env:
-  num_envs: 4
   normalize_observations: true
   truncation_is_terminal: false  # a time-limit end bootstraps (SB3 handles timeouts so)
 
@@ -23,23 +23,19 @@ trainer:
   log_every: 250
   checkpoint_every: 5000
 
-algo:
-  frames_per_batch: 4
+algo:                 # a constant lr and no double DQN (Zoo's) come from tuned/dqn_mountaincar.yaml
   updates_per_batch: 2
   batch_size: 128
   buffer_size: 10000
   init_random_frames: 1000
   lr: 4.0e-3
-  lr_end_factor: 1.0
   gamma: 0.98
   n_steps: 3
-  double_dqn: false
   loss_function: smooth_l1
   max_grad_norm: 10.0
   target_update:
     period: 300         # gradient steps: 150 iterations, Zoo's 600 env steps
   exploration:
-    eps_init: 1.0
     eps_end: 0.07
     annealing_steps: 12000  # gradient steps: 6000 iterations, 24,000 env steps (Zoo's 0.2 of 120k)
     base_epsilon: 0.0

@@ -12,13 +12,9 @@ num_seeds: 3
 
 search:
   study_name: mountaincar_dqn_120k
-  n_trials: 20
   n_jobs: 2
   objective: iqm
-  direction: maximize
-  sampler_seed: 0
   pruner:
-    type: median
     warmup_evaluations: 30  # of 59: half the run; a MountainCar agent's early evaluations say little
     startup_trials: 4
   space:

@@ -12,15 +12,9 @@ num_seeds: 3
 
 search:
   study_name: mountaincar_dqn
-  n_trials: 20
-  n_jobs: 1
   objective: iqm          # of the members' final returns (mean | iqm)
-  direction: maximize
-  sampler_seed: 0         # TPE's
   pruner:
-    type: median          # median | successive_halving | none
     warmup_evaluations: 50  # DQN on MountainCar sits at -200 for its first 30-50k iterations
-    startup_trials: 3
   space:                  # config keys, nested as in the config: {type: float|int, low, high, log} | {type: categorical, choices}
     algo:
       lr: {type: float, low: 1.0e-4, high: 2.0e-3, log: true}

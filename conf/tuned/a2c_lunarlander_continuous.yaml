@@ -1,8 +1,8 @@
 # @package _global_
 # Applied to `algo=a2c env=lunarlander_continuous` (the defaults list's `optional tuned: ${algo}_${env}`)
 # and so to `experiment=lunarlander_a2c`: still A2C (one gradient step per fresh batch), with what
-# made it solve LunarLanderContinuous here (README "A2C results"; the report's values in
-# experiment/lunarlander_a2c_report.yaml):
+# made it solve LunarLanderContinuous here (docs/algorithms/a2c.md "Learning: LunarLanderContinuous
+# and CartPole"; the report's values in experiment/lunarlander_a2c_report.yaml):
 env:
   num_envs: 16          # 16 segments x 8 steps = 128 frames per update
   # Returns of hundreds make the critic's targets and gradients huge; a constant scale keeps the
@@ -14,7 +14,6 @@ env:
 
 trainer:
   iterations: 39062     # 39062 x 128 = 5.0M frames
-  eval_every: 1000
   log_every: 500
 
 algo:

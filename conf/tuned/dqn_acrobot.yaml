@@ -5,26 +5,22 @@
 # norm 10). Zoo starts learning at once; here one batch of random frames fills the buffer first.
 trainer:
   iterations: 24968       # 128 random frames + 24968 x 4 = 100k frames per member
-  eval_every: 1000
   log_every: 500
   checkpoint_every: 5000
 
 algo:
-  frames_per_batch: 4
   updates_per_batch: 4
   batch_size: 128
   buffer_size: 50000
   init_random_frames: 128
   lr: 6.3e-4
   lr_end_factor: 1.0
-  gamma: 0.99
   loss_function: smooth_l1
   double_dqn: false
   max_grad_norm: 10.0
   target_update:
     period: 250
   exploration:
-    eps_init: 1.0
     eps_end: 0.1
     annealing_steps: 12000
   q_network:

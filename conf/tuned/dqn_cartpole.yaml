@@ -20,14 +20,12 @@ algo:
   init_random_frames: 1000
   lr: 2.3e-3
   lr_end_factor: 1.0
-  gamma: 0.99
   loss_function: smooth_l1
   double_dqn: false
   max_grad_norm: 10.0
   target_update:
     period: 128
   exploration:
-    eps_init: 1.0
     eps_end: 0.04
     annealing_steps: 3500
   q_network:

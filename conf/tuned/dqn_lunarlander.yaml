@@ -10,25 +10,20 @@ trainer:
   iterations: 124750      # 1000 random frames + 124,750 x 4 = 500k frames per member
   eval_every: 2500        # every 10k frames
   log_every: 500
-  checkpoint_every: 10000
 
 algo:
-  frames_per_batch: 4
   updates_per_batch: 2
   batch_size: 128
   buffer_size: 50000
   init_random_frames: 1000
   lr: 6.3e-4
   lr_end_factor: 1.0
-  gamma: 0.99
   n_steps: 3
   loss_function: smooth_l1
-  double_dqn: true
   max_grad_norm: 10.0
   target_update:
     period: 250
   exploration:
-    eps_init: 1.0
     eps_end: 0.05
     annealing_steps: 30000  # gradient steps: 60k frames
   q_network:

@@ -13,9 +13,9 @@ trainer:
 
 algo:
   num_steps: 1024
-  batch_size: 64
   num_epochs: 4
   gamma: 0.999
   gae_lambda: 0.98
   entropy_coef: 0.01
-  init: orthogonal      # SB3's init: IQM 249.1 against 143.2 with torch's default, where one member never landed (README)
+  init: orthogonal      # SB3's init: IQM 249.1 against 143.2 with torch's default, where one member never landed
+                        # (docs/algorithms/ppo.md "Learning")

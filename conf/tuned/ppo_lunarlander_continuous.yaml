@@ -13,11 +13,10 @@ trainer:
 
 algo:
   num_steps: 1024
-  batch_size: 64
   num_epochs: 4
   gamma: 0.999
   gae_lambda: 0.98
   entropy_coef: 0.01
   init: orthogonal      # SB3's init and (below) its state-independent scale: IQM 256.8 with both, 244.5 with the
-  actor:                # scale alone, 215.5 with neither (README "Learning: PPO and SAC")
+  actor:                # scale alone, 215.5 with neither (docs/algorithms/ppo.md "Learning")
     scale: parameter

@@ -2,9 +2,6 @@
 # Applied to `algo=ppo env=pendulum`: RL Zoo's PPO Pendulum-v1 (hyperparams/ppo.yml: 4 envs x 1024
 # steps, gamma 0.9, gae_lambda 0.95, 10 epochs, lr 1e-3, clip 0.2), without its gSDE exploration,
 # which TorchRL does not have; so 200k frames instead of Zoo's 100k.
-env:
-  num_envs: 4
-
 trainer:
   iterations: 49        # 49 x 4 x 1024 = 200.7k frames per member
   eval_every: 2
@@ -14,8 +11,6 @@ trainer:
 algo:
   num_steps: 1024
   gamma: 0.9
-  gae_lambda: 0.95
-  num_epochs: 10
   actor:
     lr: 1.0e-3
   critic:

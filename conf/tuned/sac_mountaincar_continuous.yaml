@@ -6,10 +6,8 @@
 # (hyperparams/td3.yml: noise_type ornstein-uhlenbeck, noise_std 0.5) but 30x faster (dt 0.3), which
 # reaches the flag in 91.5% of noise-only episodes against 7.2% (benchmarks/ou_noise_reach.py).
 # Zoo's 50k frames: 3 members at 97.5-97.7 (last weights too); run on to 100k, two members' last
-# weights fell to standing still (README "SAC on MountainCarContinuous").
-env:
-  num_envs: 4
-
+# weights fell to standing still (docs/algorithms/sac.md "MountainCarContinuous: exploration by
+# correlated noise (`algo.ou_noise`)").
 trainer:
   iterations: 1547      # 512 random warm-up frames + 1547 x 32 = 50,016 frames per member
   eval_every: 100
@@ -28,11 +26,8 @@ algo:
   alpha_init: 0.1
   actor:
     num_cells: [64, 64]
-    lr: 3.0e-4
   critic:
     num_cells: [64, 64]
-    lr: 3.0e-4
   ou_noise:
     enabled: true
-    sigma: 0.5
     dt: 0.3             # not SB3's 0.01: see above

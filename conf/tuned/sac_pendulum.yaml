@@ -8,7 +8,7 @@ trainer:
   eval_every: 250
   log_every: 50
   checkpoint_every: 1000
-  compile_options:      # inductor's vector code off: SAC's step ~30% cheaper on this AVX2 CPU (README "SAC's update cost")
+  compile_options:      # inductor's vector code off: SAC's step ~30% cheaper on this AVX2 CPU (docs/benchmarks.md "Update cost")
     cpp:
       simdlen: 1
 

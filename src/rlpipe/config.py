@@ -5,30 +5,49 @@ Each failure is one `ConfigError` line naming the key, its value and what is all
 
 from __future__ import annotations
 
+import dataclasses
 import importlib.util
 import math
+from typing import Any
 
 from omegaconf import DictConfig, OmegaConf
 
 from rlpipe.errors import ConfigError
-from rlpipe.schema import ALGO_SCHEMAS, Config, EnvConfig, TrainerConfig, unknown_key
+from rlpipe.schema import ALGO_SCHEMAS, Checked, Config, EnvConfig, TrainerConfig, need, nested_default, one_of
+
+# Runs saved by older builds lack the keys added to the schema since; saved_config() fills each with
+# its schema default, which for most keys is what the code did before the key existed (algo.n_steps=1,
+# a one-step target). Where the default is not, because it became the value conf/ gave (issue 33: the
+# schema is each key's one home), this table keeps the old value, so that an older run loads as it
+# trained. An entry per key whose default changed: the old build's dataclass default, per algorithm.
+KEYS_ADDED_SINCE: dict[str, dict[str, Any]] = {
+    "dqn": {"algo.lr_end_factor": 1.0, "algo.double_dqn": False},
+    "ppo": {"algo.actor.num_cells": [128, 64, 32], "algo.actor.lr": 5.0e-5, "algo.actor.activation": "relu",
+            "algo.critic.num_cells": [128, 64], "algo.critic.lr": 1.0e-2, "algo.critic.activation": "relu"},
+    "sac": {"algo.frames_per_batch": 1, "algo.updates_per_batch": 1},
+}
+
+
+# Keys that runs saved by older builds hold and this build no longer has: dropped when they load.
+KEYS_REMOVED_SINCE = ("algo.builder",)  # the module function that built the agent: rlpipe.algos.ALGORITHMS now
 
 
 def saved_config(path) -> DictConfig:
     """A run's saved config.yaml (to resume it, or to load its agent), with the algo and trainer keys
-    added to the schema since it was written set to their defaults: each new key's default is what
-    the code did before the key existed (e.g. algo.n_steps=1), so an older run loads as it trained."""
+    added to the schema since it was written: their defaults, or KEYS_ADDED_SINCE's values."""
     cfg = OmegaConf.load(path)
-    schema = ALGO_SCHEMAS.get(OmegaConf.select(cfg, "algo.name"))
-    defaults = {"trainer": OmegaConf.to_container(OmegaConf.structured(TrainerConfig))}
-    if schema is not None:
-        defaults["algo"] = OmegaConf.to_container(OmegaConf.structured(schema))
+    for key in KEYS_REMOVED_SINCE:
+        parent, _, leaf = key.rpartition(".")
+        node = OmegaConf.select(cfg, parent)
+        if node is not None and leaf in node:
+            node.pop(leaf)
+    name = OmegaConf.select(cfg, "algo.name")
+    defaults = OmegaConf.create({"trainer": OmegaConf.to_container(OmegaConf.structured(TrainerConfig))})
+    if name in ALGO_SCHEMAS:
+        defaults.algo = OmegaConf.to_container(OmegaConf.structured(ALGO_SCHEMAS[name]))
+        for key, value in KEYS_ADDED_SINCE.get(name, {}).items():
+            OmegaConf.update(defaults, key, value, merge=False)
     return OmegaConf.merge(defaults, cfg)
-
-
-def _need(ok: bool, key: str, value, allowed: str) -> None:
-    if not ok:
-        raise ConfigError(f"{key}={value!r} is out of range: it must be {allowed}")
 
 
 def check_device(name: str) -> None:
@@ -81,136 +100,69 @@ def _non_finite(tree, prefix: str = ""):
     return None
 
 
+def unknown_key(node: dict, schema: type, prefix: str = "") -> str | None:
+    """The first key of `node` that `schema` (a dataclass) does not declare, recursing into nested
+    dataclass fields: Hydra's `+key=value` adds keys even to a typed config, where a typo must fail."""
+    fields = {f.name: f for f in dataclasses.fields(schema)}
+    for key, value in node.items():
+        if key not in fields:
+            return f"{prefix}{key}"
+        sub = nested_default(fields[key])
+        if isinstance(value, dict) and sub is not None:
+            found = unknown_key(value, type(sub), f"{prefix}{key}.")
+            if found is not None:
+                return found
+    return None
+
+
+def instance(schema: type, tree: dict, base: Checked | None = None, **given) -> Checked:
+    """A schema instance from a resolved config tree, nested configs too, to check: the keys it lacks
+    keep the defaults (`base`'s: PPO's actor is an ActorConfig with PPO's own defaults)."""
+    kwargs = dict(given)
+    for f in dataclasses.fields(schema):
+        if f.name in tree and f.name not in given:
+            value = tree[f.name]
+            sub = getattr(base, f.name) if base is not None else nested_default(f)
+            nest = isinstance(sub, Checked) and isinstance(value, dict)
+            kwargs[f.name] = instance(type(sub), value, sub) if nest else value
+    return dataclasses.replace(base, **kwargs) if base is not None else schema(**kwargs)
+
+
+def check_collector(collector: dict) -> None:
+    """The collector group has no schema (its keys pass through to TorchRL): its few checks are here."""
+    if "ray_address" in collector and importlib.util.find_spec("ray") is None:
+        raise ConfigError('collector=ray needs Ray, an optional extra: pip install -e ".[ray]"')
+    if "num_workers" in collector:
+        workers = int(collector["num_workers"])
+        need(workers >= 1, "collector.num_workers", workers, "an integer >= 1")
+        if "ray_address" not in collector:  # local worker processes: pipes and shared buffers each
+            import resource
+
+            files = resource.getrlimit(resource.RLIMIT_NOFILE)[0]
+            most = max(1, files // 32)  # an estimate (not measured): ~32 open files per TorchRL worker process
+            need(workers <= most, "collector.num_workers", workers,
+                 f"at most {most} here: this process may open {files} files and each worker process holds "
+                 f"pipes and shared buffers (ulimit -n raises it)")
+
+
 def check_config(cfg: DictConfig) -> None:
+    """Unknown keys, non-finite values, then each schema's own check (rlpipe/schema.py: the declared
+    ranges, then the rules between keys), then what depends on this machine: device, compile options
+    and collector workers."""
     tree = OmegaConf.to_container(cfg, resolve=True)
-    # Config's own check recurses into trainer.*; algo and env are typed by their group's schema.
-    for key, schema in (("", Config), ("env.", EnvConfig),
-                        ("algo.", ALGO_SCHEMAS.get(tree.get("algo", {}).get("name")))):
-        node = tree if not key else tree.get(key[:-1], {})
-        typo = unknown_key(node, schema, key) if schema is not None else None
+    name = tree.get("algo", {}).get("name")
+    if name not in ALGO_SCHEMAS:
+        need(False, "algo.name", name, one_of(*ALGO_SCHEMAS).allowed)
+    algo = ALGO_SCHEMAS[name]
+    for key, schema in (("", Config), ("env.", EnvConfig), ("algo.", algo)):  # Config's recurses into trainer.*
+        typo = unknown_key(tree if not key else tree.get(key[:-1], {}), schema, key)
         if typo is not None:
             raise ConfigError(f"{typo} is not a setting of this config (a misspelled or unused key?)")
     bad = _non_finite(tree)
     if bad is not None:  # no setting here is meant to be NaN or infinite; caught before iteration 1
         raise ConfigError(f"{bad[0]}={bad[1]} is not a finite number")
-    t, algo, env = cfg.trainer, cfg.algo, cfg.env
-    for key in ("iterations", "eval_every", "eval_episodes", "final_eval_episodes", "log_every", "checkpoint_every"):
-        _need(int(t[key]) >= 1, f"trainer.{key}", t[key], "an integer >= 1")
-    if t.get("video_every") is not None:
-        _need(int(t.video_every) >= 1, "trainer.video_every", t.video_every, "an integer >= 1 or null")
-    _need(t.final_policy in ("best_eval", "last", "validated"), "trainer.final_policy", t.final_policy,
-          "best_eval, last or validated")
-    _need(cfg.get("init_from_parts", "all") in ("all", "policy"), "init_from_parts", cfg.get("init_from_parts"),
-          "all or policy")
-    for key in ("validation_candidates", "validation_episodes"):
-        _need(int(t[key]) >= 1, f"trainer.{key}", t[key], "an integer >= 1")
-    _need(int(env.num_envs) >= 1, "env.num_envs", env.num_envs, "an integer >= 1")
-    _need(int(env.get("observation_stats_steps", 0)) >= 0, "env.observation_stats_steps",
-          env.get("observation_stats_steps"), "an integer >= 0 (0: off)")
-    _need(env.get("backend", "gymnasium") in ("torch", "gymnasium"), "env.backend", env.get("backend"),
-          "torch or gymnasium")
-    check_device(cfg.get("device", "cpu"))
-    compile_options(OmegaConf.to_container(t.get("compile_options", {})))
-    _need(int(cfg.get("num_seeds", 1)) >= 1, "num_seeds", cfg.get("num_seeds"), "an integer >= 1")
-    if "ray_address" in cfg.collector and importlib.util.find_spec("ray") is None:
-        raise ConfigError('collector=ray needs Ray, an optional extra: pip install -e ".[ray]"')
-    if "num_workers" in cfg.collector:
-        _need(int(cfg.collector.num_workers) >= 1, "collector.num_workers", cfg.collector.num_workers,
-              "an integer >= 1")
-        if "ray_address" not in cfg.collector:  # local worker processes: pipes and shared buffers each
-            import resource
-
-            files = resource.getrlimit(resource.RLIMIT_NOFILE)[0]
-            most = max(1, files // 32)  # an estimate (not measured): ~32 open files per TorchRL worker process
-            _need(int(cfg.collector.num_workers) <= most, "collector.num_workers", cfg.collector.num_workers,
-                  f"at most {most} here: this process may open {files} files and each worker process holds "
-                  f"pipes and shared buffers (ulimit -n raises it)")
-    _need(int(env.max_episode_steps) >= 1, "env.max_episode_steps", env.max_episode_steps, "an integer >= 1")
-    if OmegaConf.select(env, "reward_shaping.form") is not None:
-        _need(env.reward_shaping.form in ("bonus", "potential"), "env.reward_shaping.form", env.reward_shaping.form,
-              "bonus or potential")
-
-    for key in ("lr", "actor.lr", "critic.lr"):
-        if OmegaConf.select(algo, key) is not None:
-            _need(OmegaConf.select(algo, key) > 0, f"algo.{key}", OmegaConf.select(algo, key), "> 0")
-    _need(0 < algo.gamma <= 1, "algo.gamma", algo.gamma, "in (0, 1]")
-    if "frames_per_batch" in algo:
-        _need(algo.frames_per_batch >= 1, "algo.frames_per_batch", algo.frames_per_batch, "an integer >= 1")
-        _need(algo.frames_per_batch % env.num_envs == 0, "algo.frames_per_batch", algo.frames_per_batch,
-              f"a multiple of env.num_envs={env.num_envs}")
-    if "num_steps" in algo:
-        _need(algo.num_steps >= 1, "algo.num_steps", algo.num_steps, "an integer >= 1")
-    if "actor" in algo and "network" in algo.actor:
-        _need(algo.actor.network in ("mlp", "lstm", "gru"), "algo.actor.network", algo.actor.network,
-              "one of mlp, lstm, gru")
-    for key in ("actor.l2", "critic.l2", "entropy_coef"):
-        if OmegaConf.select(algo, key) is not None:
-            _need(OmegaConf.select(algo, key) >= 0, f"algo.{key}", OmegaConf.select(algo, key), ">= 0")
-    if "bootstrap" in algo:
-        _need(algo.bootstrap in ("next_state", "last_state"), "algo.bootstrap", algo.bootstrap,
-              "next_state or last_state")
-    if "gae_lambda" in algo:
-        _need(0 <= algo.gae_lambda <= 1, "algo.gae_lambda", algo.gae_lambda, "in [0, 1]")
-    if "updates_per_batch" in algo:
-        _need(algo.updates_per_batch >= 1, "algo.updates_per_batch", algo.updates_per_batch, "an integer >= 1")
-    for key in ("num_epochs", "batch_size"):
-        if key in algo:
-            _need(algo[key] >= 1, f"algo.{key}", algo[key], "an integer >= 1")
-    if "clip_epsilon" in algo:
-        _need(0 < algo.clip_epsilon < 1, "algo.clip_epsilon", algo.clip_epsilon, "in (0, 1)")
-        _need(0 <= algo.clip_end_factor <= 1, "algo.clip_end_factor", algo.clip_end_factor, "in [0, 1]")
-    if algo.get("clip_value") is not None:
-        _need(algo.clip_value > 0, "algo.clip_value", algo.clip_value, "> 0 or null")
-    if "tau" in algo:
-        _need(0 < algo.tau <= 1, "algo.tau", algo.tau, "in (0, 1]")
-    if "alpha_init" in algo:
-        _need(algo.alpha_init > 0, "algo.alpha_init", algo.alpha_init, "> 0")
-        _need(algo.alpha_lr > 0, "algo.alpha_lr", algo.alpha_lr, "> 0")
-        te = algo.target_entropy
-        _need(te == "auto" or isinstance(te, int | float), "algo.target_entropy", te, "auto or a number")
-    if algo.get("init") is not None:
-        _need(algo.init in ("torch_default", "orthogonal"), "algo.init", algo.init, "torch_default or orthogonal")
-    if OmegaConf.select(algo, "actor.scale") is not None:
-        _need(algo.actor.scale in ("state", "parameter"), "algo.actor.scale", algo.actor.scale, "state or parameter")
-    for key in ("actor.activation", "critic.activation"):
-        if OmegaConf.select(algo, key) is not None:
-            _need(OmegaConf.select(algo, key) in ("relu", "tanh"), f"algo.{key}", OmegaConf.select(algo, key),
-                  "relu or tanh")
-    if algo.get("max_grad_norm") is not None:
-        _need(algo.max_grad_norm > 0, "algo.max_grad_norm", algo.max_grad_norm, "> 0 or null")
-    if "lr_end_factor" in algo:
-        _need(0 <= algo.lr_end_factor <= 1, "algo.lr_end_factor", algo.lr_end_factor, "in [0, 1]")
-    if "buffer_size" in algo:
-        _need(algo.buffer_size >= 1, "algo.buffer_size", algo.buffer_size, "an integer >= 1")
-        _need(1 <= algo.batch_size <= algo.buffer_size, "algo.batch_size", algo.batch_size,
-              f"between 1 and algo.buffer_size={algo.buffer_size}")
-        _need(algo.init_random_frames >= 0, "algo.init_random_frames", algo.init_random_frames, ">= 0")
-        _need(algo.get("n_steps", 1) >= 1, "algo.n_steps", algo.get("n_steps"), "an integer >= 1")
-    if "buffer_size" in algo and "frames_per_batch" in algo and int(cfg.get("num_seeds", 1)) > 1:
-        per_member = int(algo.frames_per_batch) * int(cfg.collector.get("num_workers", 1))
-        _need(algo.buffer_size % per_member == 0, "algo.buffer_size", algo.buffer_size,
-              f"a multiple of each member's frames per batch ({per_member}) with num_seeds > 1 "
-              f"(rlpipe.members.MemberSampler)")
-    if OmegaConf.select(algo, "q_network.noisy"):
-        _need(algo.q_network.init == "torch_default", "algo.q_network.init", algo.q_network.init,
-              "torch_default with algo.q_network.noisy=true (NoisyLinear initialises its own means and scales)")
-        _need(algo.q_network.noisy_std > 0, "algo.q_network.noisy_std", algo.q_network.noisy_std, "> 0")
-    if OmegaConf.select(algo, "distributional.enabled"):
-        d = algo.distributional
-        _need(d.atoms >= 2, "algo.distributional.atoms", d.atoms, "an integer >= 2")
-        _need(d.v_min < d.v_max, "algo.distributional.v_min", d.v_min, f"< algo.distributional.v_max={d.v_max}")
-        _need(algo.double_dqn, "algo.double_dqn", algo.double_dqn,
-              "true with algo.distributional.enabled=true (TorchRL's DistributionalDQNLoss takes the next "
-              "action from the online network)")
-    if "exploration" in algo:
-        x = algo.exploration
-        for key in ("eps_init", "eps_end", "base_epsilon"):
-            _need(0 <= x[key] <= 1, f"algo.exploration.{key}", x[key], "in [0, 1]")
-        _need(x.eps_end <= x.eps_init, "algo.exploration.eps_end", x.eps_end,
-              f"<= algo.exploration.eps_init={x.eps_init}")
-        _need(x.annealing_steps >= 1, "algo.exploration.annealing_steps", x.annealing_steps, "an integer >= 1")
-    if "target_update" in algo:
-        if algo.target_update.tau is None:
-            _need(algo.target_update.period >= 1, "algo.target_update.period", algo.target_update.period, ">= 1")
-        else:
-            _need(0 < algo.target_update.tau <= 1, "algo.target_update.tau", algo.target_update.tau, "in (0, 1]")
+    root = instance(Config, tree, algo=instance(algo, tree["algo"]), env=instance(EnvConfig, tree["env"]))
+    root.check(root)
+    check_device(root.device)
+    compile_options(root.trainer.compile_options)
+    check_collector(root.collector)

@@ -1,104 +1,235 @@
-"""Typed schemas for the Hydra configs (structured configs): Hydra checks every value's type and
-rejects unknown keys when composing, before anything runs; `config.py` then checks the ranges.
+"""The config's one home: every key's default, one-line doc and range live here, in the dataclass of
+its group, and nowhere else (the YAMLs under conf/ set only what differs; tests/test_config_homes.py
+fails on a default set twice).
 
-Registered in Hydra's ConfigStore on `import rlpipe`; the YAML files name their schema first in
-their defaults list (`config_schema`, `algo/<name>_schema`, `env/env_schema`).
+Why dataclasses rather than YAML: a key's type, default, doc and allowed values sit next to each other,
+in Python, where they are checked; one class per config group, as BenchMARL and CleanRL do; and
+Hydra's ConfigStore composes them as the base of each group (`import rlpipe` registers them:
+`config_schema`, `algo/<name>_schema`, `env/env_schema`, named first in each YAML's defaults list).
+Hydra refuses wrong types and unknown keys while composing; `config.check_config` then runs each
+class's `check`: every field's declared range (`setting(default, allowed)`), then the class's `rules`
+between fields. Runs saved by older builds get the keys they lack from config.KEYS_ADDED_SINCE.
 """
 
 from __future__ import annotations
 
+import copy
 import dataclasses
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
 from hydra.core.config_store import ConfigStore
-from omegaconf import MISSING
+from omegaconf import II, MISSING
+
+from rlpipe.errors import ConfigError
+
+
+@dataclass(frozen=True)
+class Range:
+    """A key's allowed values: `ok(value)`, and `allowed`, which completes "it must be ..."."""
+
+    ok: Callable[[Any], bool]
+    allowed: str
+
+
+def count(minimum: int = 1, note: str = "") -> Range:
+    return Range(lambda v: v >= minimum, f"an integer >= {minimum}" + (f" ({note})" if note else ""))
+
+
+def above(bound: float) -> Range:
+    return Range(lambda v: v > bound, f"> {bound}")
+
+
+def at_least(bound: float) -> Range:
+    return Range(lambda v: v >= bound, f">= {bound}")
+
+
+def within(low: float, high: float, brackets: str = "[]") -> Range:
+    lo = (lambda v: v >= low) if brackets[0] == "[" else (lambda v: v > low)
+    hi = (lambda v: v <= high) if brackets[1] == "]" else (lambda v: v < high)
+    return Range(lambda v: lo(v) and hi(v), f"in {brackets[0]}{low}, {high}{brackets[1]}")
+
+
+def one_of(*choices: str, allowed: str | None = None) -> Range:
+    return Range(lambda v: v in choices, allowed or f"{', '.join(choices[:-1])} or {choices[-1]}")
+
+
+def nullable(r: Range) -> Range:
+    """Only the message changes: a None value is never range-checked (its type says if it may be None)."""
+    return Range(r.ok, f"{r.allowed} or null")
+
+
+def number(v) -> bool:
+    return isinstance(v, int | float) and not isinstance(v, bool)
+
+
+CELLS = Range(lambda v: len(v) > 0 and all(int(n) >= 1 for n in v), "a non-empty list of integers >= 1")
+ACTIVATION = one_of("relu", "tanh")  # rlpipe/networks.py ACTIVATIONS
+LOSS = one_of("l2", "l1", "smooth_l1")  # TorchRL's distance_loss
+
+
+def setting(default: Any = MISSING, allowed: Range | None = None) -> Any:
+    """A dataclass field with its default (a list or dict is copied for each instance) and its range."""
+    if isinstance(default, list | dict):
+        return field(default_factory=lambda: copy.deepcopy(default), metadata={"range": allowed})
+    return field(default=default, metadata={"range": allowed})
+
+
+def redefault(parent: type, name: str, default: Any) -> Any:
+    """An inherited field with this class's own default; its range stays the parent's (one home)."""
+    return setting(default, next(f for f in dataclasses.fields(parent) if f.name == name).metadata["range"])
+
+
+def nested(schema: type, **defaults: Any) -> Any:
+    """A nested config's field; `defaults` replace the class's own (PPO's actor is A2C's class, sized
+    and initialised as SB3's)."""
+    return field(default_factory=lambda: schema(**copy.deepcopy(defaults)))
+
+
+def nested_default(f: dataclasses.Field) -> Any:
+    """The default instance of a nested config field, or None for any other field."""
+    if f.default_factory is dataclasses.MISSING:
+        return None
+    value = f.default_factory()
+    return value if dataclasses.is_dataclass(value) else None
+
+
+def need(ok: bool, key: str, value: Any, allowed: str) -> None:
+    if not ok:
+        raise ConfigError(f"{key}={value!r} is out of range: it must be {allowed}")
+
+
+class Checked:
+    """The base of every config class: `check` refuses a value outside its field's range, recursing
+    into nested configs, then applies the class's `rules`."""
+
+    checked_first: tuple[str, ...] = ()  # fields that other fields' rules read (a class attribute, not a field)
+
+    def check(self, root: Any, prefix: str = "") -> None:
+        for f in sorted(dataclasses.fields(self), key=lambda f: f.name not in self.checked_first):
+            value, r = getattr(self, f.name), f.metadata.get("range")
+            if isinstance(value, Checked):
+                value.check(root, f"{prefix}{f.name}.")
+            elif r is not None and value is not None:
+                need(r.ok(value), f"{prefix}{f.name}", value, r.allowed)
+        self.rules(root, prefix)
+
+    def rules(self, root: Any, prefix: str) -> None:
+        """Constraints between fields, or on other groups' values through `root` (the Config); none here."""
 
 
 @dataclass
-class TrainerConfig:
-    iterations: int = 150_000
-    eval_every: int = 1000
-    eval_episodes: int = 10
-    final_eval_episodes: int = 100
-    final_policy: str = "validated"
-    validation_candidates: int = 5
-    validation_episodes: int = 50
-    log_every: int = 200
-    checkpoint_every: int = 10_000
-    keep_checkpoints: int = 3
-    compile: bool = True
-    compile_options: dict[str, Any] = field(default_factory=dict)  # torch.compile's inductor options
-    torch_threads: int = 1
+class TrainerConfig(Checked):  # rlpipe/trainer.py
+    iterations: int = setting(150_000, count(1))  # each: one collector batch (algo.frames_per_batch) + updates
+    eval_every: int = setting(1000, count(1))  # iterations between greedy evaluations
+    eval_episodes: int = setting(10, count(1))  # episodes per periodic evaluation
+    final_eval_episodes: int = setting(100, count(1))  # episodes of the final evaluation (summary.json)
+    # The weights the final return reports (summary.json holds each): validated (the best of the validation_candidates
+    # best-evaluated weights and the last, re-evaluated on validation_episodes episodes), best_eval, or last
+    final_policy: str = setting("validated", one_of("best_eval", "last", "validated"))
+    validation_candidates: int = setting(5, count(1))
+    validation_episodes: int = setting(50, count(1))
+    log_every: int = setting(200, count(1))  # iterations between metrics.csv rows
+    checkpoint_every: int = setting(10_000, count(1))  # iterations between checkpoints/iter_*.pt
+    keep_checkpoints: int = setting(3, count(1))  # the newest ones kept
+    compile: bool = True  # torch.compile the update step (~25 s once; about 2x faster updates here)
+    # torch.compile's inductor options, nested: {cpp: {simdlen: 1}}, or +trainer.compile_options.cpp.simdlen=1
+    compile_options: dict[str, Any] = setting({})
+    torch_threads: int = setting(1, count(1))  # small networks: one thread per run is fastest, runs share cores
     progress_bar: bool = True
-    video_every: int | None = None
+    video_every: int | None = setting(None, nullable(count(1)))  # iterations between filmed episodes; null: none
 
 
 @dataclass
-class EnvConfig:
-    name: str = MISSING
-    backend: str = "gymnasium"  # or torch: rlpipe/torch_envs.py (its TORCH_ENVS)
-    kwargs: dict[str, Any] = field(default_factory=dict)
-    max_episode_steps: int = MISSING
-    num_envs: int = 1
-    truncation_is_terminal: bool = False
-    normalize_observations: bool = False
-    observation_stats_steps: int = 0  # random steps per copy whose mean/std normalise observations; 0: off
-    reward_shaping: Any = None  # a Transform to instantiate (`_target_` and its arguments), or null
-    plot_ylim: list[float] | None = None
-    success: Any = None  # terminated | truncated | a minimum return
+class EnvConfig(Checked):  # rlpipe/envs.py; conf/env/<name>.yaml set what differs
+    name: str = MISSING  # the Gymnasium id
+    backend: str = setting("gymnasium", one_of("torch", "gymnasium"))  # torch: rlpipe/torch_envs.py TORCH_ENVS
+    kwargs: dict[str, Any] = setting({})  # passed to gymnasium.make (e.g. continuous: true)
+    max_episode_steps: int = setting(MISSING, count(1))  # the time limit; evaluation episodes end here too
+    num_envs: int = setting(4, count(1))  # copies stepped per collector call (4 frames in one TorchRL call)
+    truncation_is_terminal: bool = False  # true: time-limit ends count as terminal in training (TF-Agents')
+    normalize_observations: bool = False  # observation bounds mapped onto [-1, 1]
+    observation_stats_steps: int = setting(0, count(0, "0: off"))  # random steps per copy: mean/std normalise
+    reward_shaping: Any = None  # a training-env Transform to instantiate (`_target_` and its arguments), or null
+    plot_ylim: list[float] | None = None  # the training curve's y range
+    success: Any = None  # evaluation success: terminated | truncated | a minimum return
+
+    def rules(self, root: Any, prefix: str) -> None:
+        shaping = self.reward_shaping if isinstance(self.reward_shaping, dict) else {}
+        if shaping.get("form") is not None:
+            need(shaping["form"] in ("bonus", "potential"), f"{prefix}reward_shaping.form", shaping["form"],
+                 "bonus or potential")
+        if self.success is not None:
+            need(self.success in ("terminated", "truncated") or number(self.success), f"{prefix}success",
+                 self.success, "terminated, truncated, a number (a minimum return) or null")
+        if self.plot_ylim is not None:
+            need(len(self.plot_ylim) == 2 and self.plot_ylim[0] < self.plot_ylim[1], f"{prefix}plot_ylim",
+                 self.plot_ylim, "[low, high] with low < high, or null")
 
 
 @dataclass
-class TargetUpdateConfig:
-    period: int = 1000
-    tau: float | None = None
+class TargetUpdateConfig(Checked):
+    period: int = setting(1000, at_least(1))  # hard update: target <- online every `period` gradient steps
+    tau: float | None = setting(None, within(0, 1, "(]"))  # set: a soft (Polyak) update every step instead
 
 
 @dataclass
-class ExplorationConfig:
-    eps_init: float = 1.0
-    eps_end: float = 0.01
-    annealing_steps: int = 25_000
-    base_epsilon: float = 0.0
+class ExplorationConfig(Checked):  # epsilon-greedy, annealed linearly per gradient step
+    eps_init: float = setting(1.0, within(0, 1))
+    eps_end: float = setting(0.01, within(0, 1))
+    annealing_steps: int = setting(25_000, count(1))  # gradient steps from eps_init to eps_end
+    base_epsilon: float = setting(0.0, within(0, 1))  # floor: random with prob eps + (1 - eps) * base_epsilon
+
+    def rules(self, root: Any, prefix: str) -> None:
+        need(self.eps_end <= self.eps_init, f"{prefix}eps_end", self.eps_end, f"<= {prefix}eps_init={self.eps_init}")
 
 
 @dataclass
-class PrioritizedReplayConfig:
+class PrioritizedReplayConfig(Checked):  # proportional prioritized replay (rlpipe/prioritized.py); off: uniform
     enabled: bool = False
-    alpha: float = 0.6  # priority exponent (Schaul et al. 2016's proportional variant)
-    beta: float = 0.4  # importance-weight exponent at the start, annealed linearly to 1 over the run
-    eps: float = 1.0e-6  # added to |TD error|: no transition's probability falls to 0
+    alpha: float = setting(0.6, at_least(0))  # P(i) ~ (|TD error| + eps)^alpha (Schaul et al. 2016)
+    beta: float = setting(0.4, within(0, 1))  # importance weights (N P(i))^-beta, beta annealed linearly to 1
+    eps: float = setting(1.0e-6, above(0))  # added to |TD error|: no transition's probability falls to 0
 
 
 @dataclass
-class DistributionalConfig:
-    enabled: bool = False
-    atoms: int = 51
-    v_min: float = -10.0
+class DistributionalConfig(Checked):  # C51 (Bellemare et al. 2017): TorchRL's DistributionalDQNLoss
+    enabled: bool = False  # its next action is the online network's (double DQN); the loss is cross-entropy
+    atoms: int = setting(51, count(2))  # points of the return distribution's support
+    v_min: float = -10.0  # the support's range: should cover the env's discounted returns
     v_max: float = 10.0
 
+    def rules(self, root: Any, prefix: str) -> None:
+        need(self.v_min < self.v_max, f"{prefix}v_min", self.v_min, f"< {prefix}v_max={self.v_max}")
+
 
 @dataclass
-class QNetworkConfig:
-    num_cells: list[int] = field(default_factory=lambda: [100, 50])
-    init: str = "tf_agents"
-    output_weight_range: float = 0.03
+class QNetworkConfig(Checked):
+    num_cells: list[int] = setting([100, 50], CELLS)  # hidden layer widths
+    # tf_agents: VarianceScaling(2.0) hidden, U(-output_weight_range, +) output, bias output_bias; or torch_default
+    init: str = setting("tf_agents", one_of("tf_agents", "torch_default"))
+    output_weight_range: float = setting(0.03, at_least(0))
     output_bias: float = -0.2
-    dueling: bool = False  # value and advantage heads (rlpipe/networks.py DuelingQNetwork)
-    noisy: bool = False  # every layer a TorchRL NoisyLinear (learned, factorised weight noise)
-    noisy_std: float = 0.5  # NoisyLinear's std_init (Fortunato et al.'s sigma_0)
+    dueling: bool = False  # value + advantage heads on the shared hidden layers: Q = V + A - mean(A)
+    # Noisy nets (Fortunato et al. 2018): every layer a TorchRL NoisyLinear, its noise redrawn after each step
+    noisy: bool = False
+    noisy_std: float = setting(0.5, above(0))  # initial noise scale (sigma_0)
+
+    def rules(self, root: Any, prefix: str) -> None:
+        if self.noisy:
+            need(self.init == "torch_default", f"{prefix}init", self.init,
+                 f"torch_default with {prefix}noisy=true (NoisyLinear initialises its own means and scales)")
 
 
 @dataclass
-class AlgoConfig:
+class AlgoConfig(Checked):
     """What the trainer reads of every algorithm; each algorithm's schema adds its own keys."""
 
     name: str = MISSING
-    builder: str = MISSING  # the module function that builds the Agent
-    gamma: float = 0.99
-    lr_end_factor: float = 1.0
-    max_grad_norm: float | None = None
+    gamma: float = setting(0.99, within(0, 1, "(]"))  # discount
+    lr_end_factor: float = setting(1.0, within(0, 1))  # learning rates decay linearly to lr * this (1: constant)
+    max_grad_norm: float | None = setting(None, nullable(above(0)))  # gradient norm clipping; null: none
 
 
 @dataclass
@@ -106,120 +237,142 @@ class ReplayAlgoConfig(AlgoConfig):
     """What the off-policy algorithms share (rlpipe/replay.py): collection per iteration, gradient
     steps per iteration, and the replay buffer's draws, size and random warm-up."""
 
-    frames_per_batch: int = 4
-    updates_per_batch: int = 1
-    batch_size: int = 256
-    buffer_size: int = 100_000
-    init_random_frames: int = 10_000
-    loss_function: str = "l2"
-    n_steps: int = 1  # n-step returns (rlpipe/replay.py NStepTransitions); 1: one-step TD targets
+    frames_per_batch: int = setting(4, count(1))  # env steps collected per iteration, a multiple of env.num_envs
+    updates_per_batch: int = setting(1, count(1))  # gradient steps per iteration
+    batch_size: int = 256  # transitions per gradient step, at most buffer_size (checked in `rules`)
+    buffer_size: int = setting(100_000, count(1))  # per member; FIFO: the oldest transition is overwritten
+    init_random_frames: int = setting(10_000, at_least(0))  # uniform random actions before training starts
+    loss_function: str = setting("l2", LOSS)  # l2: squared TD error; smooth_l1: Huber
+    n_steps: int = setting(1, count(1))  # n-step returns (NStepTransitions); 1: one-step TD targets
+
+    def rules(self, root: Any, prefix: str) -> None:
+        need(self.frames_per_batch % root.env.num_envs == 0, f"{prefix}frames_per_batch", self.frames_per_batch,
+             f"a multiple of env.num_envs={root.env.num_envs}")
+        need(1 <= self.batch_size <= self.buffer_size, f"{prefix}batch_size", self.batch_size,
+             f"between 1 and {prefix}buffer_size={self.buffer_size}")
+        if root.num_seeds > 1:
+            per_member = self.frames_per_batch * int(root.collector.get("num_workers", 1))
+            need(self.buffer_size % per_member == 0, f"{prefix}buffer_size", self.buffer_size,
+                 f"a multiple of each member's frames per batch ({per_member}) with num_seeds > 1 "
+                 f"(rlpipe.members.MemberSampler)")
 
 
 @dataclass
-class DQNConfig(ReplayAlgoConfig):
+class DQNConfig(ReplayAlgoConfig):  # rlpipe/algos/dqn.py; conf/tuned/dqn_<env>.yaml set the measured recipes
     name: str = "dqn"
-    builder: str = "rlpipe.algos.dqn.make_agent"
-    lr: float = 5e-4
-    double_dqn: bool = False
-    target_update: TargetUpdateConfig = field(default_factory=TargetUpdateConfig)
-    exploration: ExplorationConfig = field(default_factory=ExplorationConfig)
-    q_network: QNetworkConfig = field(default_factory=QNetworkConfig)
-    prioritized_replay: PrioritizedReplayConfig = field(default_factory=PrioritizedReplayConfig)
-    distributional: DistributionalConfig = field(default_factory=DistributionalConfig)
+    lr: float = setting(5e-4, above(0))
+    lr_end_factor: float = redefault(AlgoConfig, "lr_end_factor", 0.1)
+    double_dqn: bool = True  # the next action from the online network, its value from the target network
+    target_update: TargetUpdateConfig = nested(TargetUpdateConfig)
+    exploration: ExplorationConfig = nested(ExplorationConfig)
+    q_network: QNetworkConfig = nested(QNetworkConfig)
+    prioritized_replay: PrioritizedReplayConfig = nested(PrioritizedReplayConfig)
+    distributional: DistributionalConfig = nested(DistributionalConfig)
+
+    def rules(self, root: Any, prefix: str) -> None:
+        super().rules(root, prefix)
+        if self.distributional.enabled:
+            need(self.double_dqn, f"{prefix}double_dqn", self.double_dqn,
+                 f"true with {prefix}distributional.enabled=true (TorchRL's DistributionalDQNLoss takes the next "
+                 "action from the online network)")
 
 
 @dataclass
-class ActorConfig:
-    network: str = "mlp"
-    num_cells: list[int] = field(default_factory=lambda: [128, 64, 32])
-    distribution: str = "auto"
-    min_scale: float = 1e-4
-    lr: float = 5e-5
-    l2: float = 0.0
-    activation: str = "relu"  # relu | tanh (rlpipe/networks.py ACTIVATIONS)
-    scale: str = "state"  # Gaussian scale: state (softplus head) | parameter (state-independent, SB3's)
+class ActorConfig(Checked):
+    network: str = setting("mlp", one_of("mlp", "lstm", "gru", allowed="one of mlp, lstm, gru"))  # lstm, gru: a
+    # recurrent cell replaces the first hidden layer
+    num_cells: list[int] = setting([128, 64, 32], CELLS)  # hidden layer widths
+    # normal (tanh mean, softplus scale) for continuous actions, categorical for discrete ones
+    distribution: str = setting("auto", one_of("auto", "normal", "categorical"))
+    min_scale: float = setting(1e-4, above(0))  # the Gaussian scale's floor
+    lr: float = setting(5e-5, above(0))
+    l2: float = setting(0.0, at_least(0))  # Keras-style l2 factor on the first layer's weights
+    activation: str = setting("relu", ACTIVATION)
+    # Gaussian scale: state (a softplus head) | parameter (state-independent, exp of a learned log: SB3's)
+    scale: str = setting("state", one_of("state", "parameter"))
 
 
 @dataclass
-class CriticConfig:
-    num_cells: list[int] = field(default_factory=lambda: [128, 64])
-    lr: float = 1e-2
-    l2: float = 0.0
-    activation: str = "relu"
+class CriticConfig(Checked):
+    num_cells: list[int] = setting([128, 64], CELLS)
+    lr: float = setting(1e-2, above(0))
+    l2: float = setting(0.0, at_least(0))
+    activation: str = setting("relu", ACTIVATION)
 
 
 @dataclass
-class A2CConfig(AlgoConfig):
+class A2CConfig(AlgoConfig):  # rlpipe/algos/a2c.py: one update per batch of env.num_envs x num_steps frames
     name: str = "a2c"
-    builder: str = "rlpipe.algos.a2c.make_agent"
-    updates_per_batch: int = 1
-    num_steps: int = 32
-    gae_lambda: float = 1.0
-    bootstrap: str = "next_state"
-    entropy_coef: float = 0.01
-    critic_coef: float = 0.5
-    loss_critic_type: str = "l2"
-    actor: ActorConfig = field(default_factory=ActorConfig)
-    critic: CriticConfig = field(default_factory=CriticConfig)
+    updates_per_batch: int = setting(1, count(1))
+    num_steps: int = setting(32, count(1))  # steps per env copy per update (the report's num_steps)
+    gae_lambda: float = setting(1.0, within(0, 1))  # 1.0: returns bootstrapped at the segment end, A = G - V(s)
+    # the value of the state after the segment; last_state: the report code's V(s_{T-1})
+    bootstrap: str = setting("next_state", one_of("next_state", "last_state"))
+    entropy_coef: float = setting(0.01, at_least(0))
+    critic_coef: float = setting(0.5, at_least(0))  # the critic loss's weight
+    loss_critic_type: str = setting("l2", LOSS)
+    actor: ActorConfig = nested(ActorConfig)  # the report's: 128-64-32, lr 5e-5
+    critic: CriticConfig = nested(CriticConfig)  # the report's: 128-64, lr 1e-2
 
 
 @dataclass
-class PPOConfig(AlgoConfig):
+class PPOConfig(AlgoConfig):  # rlpipe/algos/ppo.py; defaults: SB3's PPO; conf/tuned/ppo_<env>.yaml: RL Zoo's
     name: str = "ppo"
-    builder: str = "rlpipe.algos.ppo.make_agent"
-    num_steps: int = 2048  # steps per env copy per batch (SB3's n_steps)
-    num_epochs: int = 10
-    batch_size: int = 64  # minibatch frames per member
-    gae_lambda: float = 0.95
-    clip_epsilon: float = 0.2
-    clip_end_factor: float = 1.0  # clip_epsilon anneals linearly to clip_epsilon * clip_end_factor
-    clip_value: float | None = None  # value clipping threshold; null: none (SB3's default)
-    normalize_advantage: bool = True
-    entropy_coef: float = 0.0
-    critic_coef: float = 0.5
-    loss_critic_type: str = "l2"
-    max_grad_norm: float | None = 0.5
-    init: str = "torch_default"  # or orthogonal (SB3's and CleanRL's PPO init: rlpipe/policies.py)
-    actor: ActorConfig = field(default_factory=ActorConfig)
-    critic: CriticConfig = field(default_factory=CriticConfig)
+    num_steps: int = setting(2048, count(1))  # steps per env copy per batch (SB3's n_steps)
+    num_epochs: int = setting(10, count(1))  # passes of shuffled minibatches over each batch
+    batch_size: int = setting(64, count(1))  # minibatch frames per member; must divide num_steps x env.num_envs
+    gae_lambda: float = setting(0.95, within(0, 1))
+    clip_epsilon: float = setting(0.2, within(0, 1, "()"))
+    clip_end_factor: float = setting(1.0, within(0, 1))  # clip_epsilon anneals linearly to clip_epsilon * this
+    clip_value: float | None = setting(None, nullable(above(0)))  # +-clip_value around the collected values
+    normalize_advantage: bool = True  # per member and minibatch
+    entropy_coef: float = setting(0.0, at_least(0))
+    critic_coef: float = setting(0.5, at_least(0))
+    loss_critic_type: str = setting("l2", LOSS)
+    max_grad_norm: float | None = redefault(AlgoConfig, "max_grad_norm", 0.5)  # per member
+    # orthogonal: SB3's and CleanRL's init (gain sqrt 2 hidden, 0.01 policy heads, 1 value head, zero biases)
+    init: str = setting("torch_default", one_of("torch_default", "orthogonal"))
+    actor: ActorConfig = nested(ActorConfig, num_cells=[64, 64], lr=3e-4, activation="tanh")  # SB3's
+    critic: CriticConfig = nested(CriticConfig, num_cells=[64, 64], lr=3e-4, activation="tanh")
 
 
 @dataclass
-class SACActorConfig:
-    num_cells: list[int] = field(default_factory=lambda: [256, 256])
-    lr: float = 3e-4
-    min_scale: float = 1e-4
+class SACActorConfig(Checked):
+    num_cells: list[int] = setting([256, 256], CELLS)
+    lr: float = setting(3e-4, above(0))
+    min_scale: float = setting(1e-4, above(0))  # the scale's floor (softplus biased to 1 at 0, as TorchRL's SAC)
 
 
 @dataclass
-class SACCriticConfig:
-    num_cells: list[int] = field(default_factory=lambda: [256, 256])
-    lr: float = 3e-4
+class SACCriticConfig(Checked):
+    num_cells: list[int] = setting([256, 256], CELLS)  # each of the two Q-networks
+    lr: float = setting(3e-4, above(0))
 
 
 @dataclass
-class OUNoiseConfig:
-    enabled: bool = False
-    sigma: float = 0.5
-    theta: float = 0.15
-    dt: float = 1e-2
+class OUNoiseConfig(Checked):  # Ornstein-Uhlenbeck noise on the collected actions (off: the actor's own)
+    enabled: bool = False  # noise += theta (0 - noise) dt + sigma sqrt(dt) N(0, 1) per step, reset per episode
+    sigma: float = setting(0.5, at_least(0))
+    theta: float = setting(0.15, at_least(0))
+    dt: float = setting(1e-2, above(0))
 
 
 @dataclass
-class SACConfig(ReplayAlgoConfig):
+class SACConfig(ReplayAlgoConfig):  # rlpipe/algos/sac.py; defaults: SB3's SAC; conf/tuned/sac_<env>.yaml: RL Zoo's
     name: str = "sac"
-    builder: str = "rlpipe.algos.sac.make_agent"
-    frames_per_batch: int = 1
-    buffer_size: int = 1_000_000
-    init_random_frames: int = 100
-    tau: float = 0.005
-    learn_alpha: bool = True
-    alpha_init: float = 1.0
-    alpha_lr: float = 3e-4
-    target_entropy: Any = "auto"  # auto: -(action dims); or a number
-    actor: SACActorConfig = field(default_factory=SACActorConfig)
-    critic: SACCriticConfig = field(default_factory=SACCriticConfig)
-    ou_noise: OUNoiseConfig = field(default_factory=OUNoiseConfig)
+    frames_per_batch: int = redefault(ReplayAlgoConfig, "frames_per_batch", II("env.num_envs"))  # one step per copy
+    updates_per_batch: int = redefault(ReplayAlgoConfig, "updates_per_batch", II(".frames_per_batch"))  # 1 per frame
+    buffer_size: int = redefault(ReplayAlgoConfig, "buffer_size", 1_000_000)
+    init_random_frames: int = redefault(ReplayAlgoConfig, "init_random_frames", 100)  # SB3's learning_starts
+    tau: float = setting(0.005, within(0, 1, "(]"))  # soft target update per gradient step
+    learn_alpha: bool = True  # the entropy temperature is learned towards target_entropy
+    alpha_init: float = setting(1.0, above(0))
+    alpha_lr: float = setting(3e-4, above(0))
+    # auto: -(action dims); or a number
+    target_entropy: Any = setting("auto", Range(lambda v: v == "auto" or number(v), "auto or a number"))
+    actor: SACActorConfig = nested(SACActorConfig)
+    critic: SACCriticConfig = nested(SACCriticConfig)
+    ou_noise: OUNoiseConfig = nested(OUNoiseConfig)
 
 
 @dataclass
@@ -231,7 +384,7 @@ class PrunerConfig:
 
 @dataclass
 class SearchConfig:
-    """src/search.py's settings (rlpipe/search.py)."""
+    """src/search.py's settings (rlpipe/search.py checks them)."""
 
     study_name: str = "search"
     dir: str | None = None  # default: outputs/searches/<study_name>
@@ -239,8 +392,8 @@ class SearchConfig:
     n_jobs: int = 1  # trial processes at a time, sharing the study's journal
     objective: str = "mean"  # of the members' final returns: mean | iqm
     direction: str = "maximize"
-    sampler_seed: int = 0
-    resume: bool = False
+    sampler_seed: int = 0  # TPE's
+    resume: bool = False  # continue the study in `dir` (after a crash)
     backend: str = "optuna"  # optuna | ray
     ray_address: str | None = None
     pruner: PrunerConfig = field(default_factory=PrunerConfig)
@@ -248,14 +401,17 @@ class SearchConfig:
 
 
 @dataclass
-class Config:
-    seed: int = 0
-    num_seeds: int = 1  # members trained in one process, seeds seed .. seed + num_seeds - 1
-    device: str = "cpu"  # networks, loss, replay storage and torch-native envs
-    resume: str | None = None
-    init_from: str | None = None  # a shipped agent's name or a run directory: its weights start this run's
-    init_from_parts: str = "all"  # all: every network it was trained with (critics too) | policy: the policy alone
-    trainer: TrainerConfig = field(default_factory=TrainerConfig)
+class Config(Checked):  # conf/config.yaml: the groups' defaults
+    checked_first = ("env",)  # the algorithms' rules read env.num_envs
+    seed: int = setting(0, count(0))  # member k's seed is seed + k
+    num_seeds: int = setting(1, count(1))  # K independent agents in one process (outputs in seed_<s>/)
+    device: str = "cpu"  # networks, loss, replay storage, torch-native envs (Gymnasium envs stay on the CPU)
+    resume: str | None = None  # a run directory: continue it from its latest checkpoint (with its own config)
+    # a fresh run that starts from a trained one's weights: a shipped agent's name (pretrained/) or a run's dir
+    init_from: str | None = None
+    # all: every network it trained (critics, Q-networks too) | policy: its policy alone
+    init_from_parts: str = setting("all", one_of("all", "policy"))
+    trainer: TrainerConfig = nested(TrainerConfig)
     algo: Any = MISSING
     env: Any = MISSING
     collector: Any = MISSING  # TorchRL collector arguments: passed through to it as they are
@@ -264,21 +420,6 @@ class Config:
 
 
 ALGO_SCHEMAS = {"dqn": DQNConfig, "a2c": A2CConfig, "ppo": PPOConfig, "sac": SACConfig}
-
-
-def unknown_key(node: dict, schema: type, prefix: str = "") -> str | None:
-    """The first key of `node` that `schema` (a dataclass) does not declare, recursing into nested
-    dataclass fields: Hydra's `+key=value` adds keys even to a typed config, where a typo must fail."""
-    fields = {f.name: f for f in dataclasses.fields(schema)}
-    for key, value in node.items():
-        if key not in fields:
-            return f"{prefix}{key}"
-        sub = fields[key].default_factory if fields[key].default_factory is not dataclasses.MISSING else None
-        if isinstance(value, dict) and sub is not None and dataclasses.is_dataclass(sub):
-            found = unknown_key(value, sub, f"{prefix}{key}.")
-            if found is not None:
-                return found
-    return None
 
 
 def register() -> None:
