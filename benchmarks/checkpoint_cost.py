@@ -19,12 +19,13 @@ from pathlib import Path
 
 import torch
 from hydra import compose, initialize_config_dir
-from hydra.utils import get_method
+
+from rlpipe.algos import make_agent
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src"))
 from rlpipe.envs import make_env  # noqa: E402
-from rlpipe.run_outputs import load_checkpoint, save_checkpoint  # noqa: E402
+from rlpipe.run_directory import load_checkpoint, save_checkpoint  # noqa: E402
 from rlpipe.trainer import rng_state  # noqa: E402
 
 
@@ -32,7 +33,7 @@ def build(overrides: list[str]):
     with initialize_config_dir(config_dir=str(ROOT / "conf"), version_base="1.3"):
         cfg = compose("config", overrides=overrides)
     env = make_env(cfg.env, train=True, seed=0)
-    agent = get_method(cfg.algo.builder)(cfg.algo, env, iterations=10)
+    agent = make_agent(cfg.algo, env, iterations=10)
     if agent.replay_buffer is not None:  # fill it to capacity with real transitions
         chunk = env.rollout(1000, break_when_any_done=False).reshape(-1)
         chunk = agent.postproc(chunk) if agent.postproc is not None else chunk

@@ -33,7 +33,7 @@ from throughput import final_epsilon, plain_loop  # noqa: E402
 def hand_collected_loop(cfg, updates: int, num_envs: int = 4, capacity: int = 100_000, seed: int = 0) -> float:
     from rlpipe.algos.dqn import make_agent
     from rlpipe.envs import make_env
-    from rlpipe.trainer import make_update
+    from rlpipe.update import make_update
 
     epsilon = final_epsilon(cfg)
     agent = make_agent(cfg.algo, make_env(cfg.env, train=True, seed=seed), iterations=updates)

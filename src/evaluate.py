@@ -33,7 +33,10 @@ def portable_path(checkpoint: Path, cfg: DictConfig) -> str:
     try:
         relative = checkpoint.resolve().relative_to(base.resolve())
     except ValueError:
-        return str(checkpoint)
+        try:  # a member's slice of its run's checkpoint: ../checkpoints/iter_*.pt
+            return str(Path("..") / checkpoint.resolve().relative_to(base.resolve().parent))
+        except ValueError:
+            return str(checkpoint)
     return f"pretrained={cfg.pretrained}/{relative}" if cfg.pretrained else str(relative)
 
 

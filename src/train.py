@@ -1,4 +1,5 @@
-"""Train an agent: `python src/train.py algo=dqn env=mountaincar` (see README and conf/).
+"""Train an agent: `python src/train.py algo=dqn env=mountaincar` (see docs/guide/running.md;
+every key's default: rlpipe/schema.py).
 
 `python src/train.py resume=<run dir>` continues that run, in its directory, from its latest checkpoint.
 """
@@ -40,6 +41,13 @@ def say(message: str, error: bool = False) -> None:
     (RUN_LOG.error if error else RUN_LOG.info)(message)
 
 
+def rates(summary: dict, unit: str) -> str:
+    """Frames/s, which means something for runs of a few long iterations too (PPO: 61 iterations in
+    7.7 min printed "0 it/s"), then the iteration rate to three figures."""
+    per_s = summary["seed_iterations_per_s"] if unit == "seed-iterations" else summary["iterations_per_s"]
+    return f"{summary['frames_per_s']:,.0f} frames/s, {per_s:.3g} {unit}/s"
+
+
 @hydra.main(version_base="1.3", config_path="../conf", config_name="config")
 def main(cfg: DictConfig) -> float:
     attach_run_log()
@@ -67,11 +75,11 @@ def main(cfg: DictConfig) -> float:
             f"(seeds {seeds[0]}..{seeds[-1]}): " + ", ".join(f"{v:.1f}" for v in summary["members"].values()))
         say(f"{len(seeds)} members (seeds {seeds[0]}..{seeds[-1]}): mean {summary['final_return_mean']:.1f}, "
             f"min {summary['final_return_min']:.1f}, max {summary['final_return_max']:.1f} "
-            f"({summary['seed_iterations_per_s']:.0f} seed-iterations/s); run dir: {run_dir}")
+            f"({rates(summary, 'seed-iterations')}); run dir: {run_dir}")
     else:
         say(f"final greedy return over {summary['final_eval_episodes']} episodes: "
             f"{summary['final_return_mean']:.1f} +- {summary['final_return_std']:.1f} "
-            f"({summary['iterations_per_s']:.0f} it/s); run dir: {run_dir}")
+            f"({rates(summary, 'iterations')}); run dir: {run_dir}")
     return summary["final_return_mean"]  # the objective Hydra sweepers optimise (several seeds: their mean)
 
 

@@ -9,7 +9,7 @@ from tensordict import TensorDict
 from conftest import compose_config
 from rlpipe.algos.a2c import make_agent
 from rlpipe.envs import make_env
-from rlpipe.trainer import make_update
+from rlpipe.update import make_update
 
 
 def _agent(env_name="cartpole", overrides=()):
@@ -140,8 +140,11 @@ def test_a2c_update_runs_through_the_trainers_update_step():
     agent, _, _ = _agent()
     update = make_update(agent, compile=False)
     before = [p.detach().clone() for p in agent.loss.parameters()]
-    loss = update(_fixed_segment(2, 32))
+    loss, terms = update(_fixed_segment(2, 32))
     assert torch.isfinite(loss)
+    # each loss term apart (the metrics' columns), and the total is their sum
+    assert list(terms) == ["loss_objective", "loss_critic", "loss_entropy"]
+    torch.testing.assert_close(loss, sum(terms.values()))
     assert any(not torch.equal(b, p) for b, p in zip(before, agent.loss.parameters(), strict=True))
 
 

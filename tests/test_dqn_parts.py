@@ -143,20 +143,19 @@ def test_soft_target_update_moves_by_tau():
 
 @pytest.mark.parametrize("seeds", [None, [0, 1]])
 def test_dueling_heads_give_q_as_value_plus_centred_advantage(seeds):
-    from hydra.utils import get_method
-
+    from rlpipe.algos import make_agent
     from rlpipe.networks import DuelingQNetwork
 
     cfg = compose_config(["algo=dqn", "env=cartpole", "algo.q_network.dueling=true"])
     env = make_env(cfg.env, train=True, seed=0)
-    agent = get_method(cfg.algo.builder)(cfg.algo, env, iterations=10, seeds=seeds)
+    agent = make_agent(cfg.algo, env, iterations=10, seeds=seeds)
     net = next(m for m in agent.policy.modules() if isinstance(m, DuelingQNetwork))
     obs = torch.randn(2 * 5, 4)  # member-major when stacked
     q = net(obs)
     value = net.value(net.trunk(obs))
     assert q.shape == (10, 2)
     torch.testing.assert_close(q.mean(-1, keepdim=True), value)  # the advantages average to zero
-    plain = get_method(cfg.algo.builder)(compose_config(["algo=dqn", "env=cartpole"]).algo, env, iterations=10)
+    plain = make_agent(compose_config(["algo=dqn", "env=cartpole"]).algo, env, iterations=10)
     assert not any(isinstance(m, DuelingQNetwork) for m in plain.policy.modules())  # off by default
 
 
@@ -285,7 +284,7 @@ def test_c51_acts_on_the_expected_return_and_its_loss_is_the_cross_entropy_to_th
 def test_noisy_nets_act_with_noise_evaluate_on_the_means_and_redraw_after_each_step(seeds):
     from torchrl.envs import ExplorationType, set_exploration_type
 
-    from rlpipe.trainer import make_update
+    from rlpipe.update import make_update
 
     cfg = compose_config(["algo=dqn", "env=cartpole", "env.num_envs=2", "algo.q_network.noisy=true",
                           "algo.batch_size=8"])

@@ -15,8 +15,10 @@ from torch import nn
 from conftest import ROOT, SMALL, compose_config
 from rlpipe.envs import make_env
 from rlpipe.members import StackedLinear, member_state_dict, workers_to_member_major
-from rlpipe.run_outputs import load_checkpoint, read_metrics
-from rlpipe.trainer import make_update, train
+from rlpipe.run_directory import load_checkpoint
+from rlpipe.run_outputs import read_metrics
+from rlpipe.trainer import train
+from rlpipe.update import make_update
 
 A2C_SMALL = [o for o in SMALL if not o.startswith("algo.")] + ["algo=a2c", "env=cartpole", "trainer.iterations=30",
                                                               "trainer.eval_every=10", "trainer.log_every=5",
@@ -29,11 +31,11 @@ def _rows(path):
 
 
 def _agents(overrides, seeds):
-    from hydra.utils import get_method
+    from rlpipe.algos import make_agent
 
     cfg = compose_config(overrides)
     env = make_env(cfg.env, train=True, seed=0)
-    build = get_method(cfg.algo.builder)
+    build = make_agent
     torch.manual_seed(0)
     stacked = build(cfg.algo, env, iterations=10, seeds=seeds)
     solo = build(cfg.algo, env, iterations=10)
@@ -163,15 +165,18 @@ def test_a_members_update_equals_the_one_network_update_on_its_rows(overrides, m
     before = {k: v.clone() for k, v in stacked.loss.state_dict().items()}
     # SAC's members take their batches [K, M] (one temperature each); the others flat, member-major.
     layout = (lambda d: d.reshape(members, -1)) if cfg.algo.name == "sac" else (lambda d: d)
-    losses = make_update(stacked, compile=False)(layout(data))
+    losses, terms = make_update(stacked, compile=False)(layout(data))
     assert losses.shape == (members,)
     stacked_grads, after = _grads(stacked), {k: v.clone() for k, v in stacked.loss.state_dict().items()}
     for k in range(members):
         stacked.loss.load_state_dict(before)
         _load_member(solo, stacked, k, members)
         solo.optimizer.state.clear()  # fresh Adam moments, as the stacked optimizer's first step had
-        loss = make_update(solo, compile=False)(data[k * rows:(k + 1) * rows])
+        loss, solo_terms = make_update(solo, compile=False)(data[k * rows:(k + 1) * rows])
         torch.testing.assert_close(loss, losses[k:k + 1], rtol=1e-5, atol=1e-6)
+        assert solo_terms.keys() == terms.keys()
+        for term, value in solo_terms.items():  # each loss term's column too
+            torch.testing.assert_close(value, terms[term][k:k + 1], rtol=1e-5, atol=1e-6, msg=term)
         names = [name for name, _ in stacked.loss.named_parameters()]
         for name, g_stacked, g_solo in zip(names, stacked_grads, _grads(solo), strict=True):
             torch.testing.assert_close(g_stacked.movedim(stacked.member_dim(name), 0)[k].reshape(g_solo.shape),
@@ -252,6 +257,15 @@ def test_a_several_seed_run_leaves_a_complete_run_dir_per_member(tmp_path):
     ev = subprocess.run([sys.executable, str(ROOT / "src" / "evaluate.py"), f"run={run}/seed_11", "checkpoint=best",
                          "episodes=3"], cwd=tmp_path, capture_output=True, text=True, timeout=300)
     assert ev.returncode == 0, ev.stderr
+    # checkpoint=latest: the member's slice of the run's shared checkpoint, its last weights, on the
+    # final evaluation's episodes (seeds s + 2 by default) gives the summary's last-policy return
+    ev = subprocess.run([sys.executable, str(ROOT / "src" / "evaluate.py"), f"run={run}/seed_11", "episodes=3"],
+                        cwd=tmp_path, capture_output=True, text=True, timeout=300)
+    assert ev.returncode == 0, ev.stderr
+    latest = json.loads((run / "seed_11" / "eval_trained_iter_00000300.json").read_text())
+    assert latest["checkpoint"] == "../checkpoints/iter_00000300.pt" and latest["checkpoint_iteration"] == 300
+    last = json.loads((run / "seed_11" / "summary.json").read_text())["last_policy_return"]
+    assert (latest["mean"], latest["min"], latest["max"]) == (last["mean"], last["min"], last["max"])
     report = subprocess.run([sys.executable, str(ROOT / "src" / "report.py"), str(run)], cwd=tmp_path,
                             capture_output=True, text=True, timeout=300)
     assert report.returncode == 0, report.stderr
@@ -358,3 +372,25 @@ def test_members_rnn_step_computes_each_members_own_torch_rnn(kind):
         torch.testing.assert_close(y[mine], own_y, rtol=1e-5, atol=1e-6)
         for a, b in zip(out if kind == "lstm" else (out,), own_out if kind == "lstm" else (own_out,), strict=True):
             torch.testing.assert_close(a[:, mine], b, rtol=1e-5, atol=1e-6)
+
+
+def test_a_member_evaluates_from_its_slice_of_the_runs_latest_checkpoint(tmp_path):
+    """`evaluate.py run=<run>/seed_<s>` with the default checkpoint=latest: the member's own last
+    weights, taken from the checkpoint all members share, give the summary's last-policy return on
+    the same episodes (the final evaluation's, seeds s + 2)."""
+    sys.path.insert(0, str(ROOT / "src"))
+    from omegaconf import OmegaConf
+
+    from evaluate import evaluate
+    from rlpipe.trainer import train
+
+    cfg = compose_config([*A2C_SMALL, "num_seeds=2", "seed=5", "trainer.iterations=40", "trainer.eval_every=20",
+                          "trainer.checkpoint_every=20", "trainer.final_eval_episodes=4"])
+    train(cfg, tmp_path / "run")
+    for seed in (5, 6):
+        report = evaluate(OmegaConf.create({"run": str(tmp_path / "run" / f"seed_{seed}"), "pretrained": None,
+                                            "checkpoint": "latest", "policy": "trained", "episodes": 4, "seed": None,
+                                            "video": False, "video_episodes": 1, "out": str(tmp_path / "eval")}))
+        last = json.loads((tmp_path / "run" / f"seed_{seed}" / "summary.json").read_text())["last_policy_return"]
+        assert report["checkpoint_iteration"] == 40
+        assert (report["mean"], report["min"], report["max"]) == (last["mean"], last["min"], last["max"])

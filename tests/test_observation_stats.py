@@ -10,7 +10,7 @@ import torch
 
 from conftest import ROOT, SMALL, compose_config
 from rlpipe.observation_stats import MemberObservationNorm, measure
-from rlpipe.run_outputs import load_checkpoint
+from rlpipe.run_directory import load_checkpoint
 from test_members import _rows
 
 PPO_STATS = [o for o in SMALL if not o.startswith("algo.")] + [

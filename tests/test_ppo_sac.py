@@ -8,9 +8,9 @@ import sys
 
 import pytest
 import torch
-from hydra.utils import get_method
 
 from conftest import ROOT, SMALL, compose_config
+from rlpipe.algos import make_agent
 from rlpipe.envs import make_env
 from rlpipe.errors import ConfigError
 from rlpipe.schedules import LinearAnneal
@@ -32,7 +32,7 @@ SAC_SMALL = [*RUN, "algo=sac", "env=pendulum", "trainer.iterations=60", "trainer
 def _agent(overrides, seeds=None):
     cfg = compose_config(overrides)
     env = make_env(cfg.env, train=True, seed=0)
-    return get_method(cfg.algo.builder)(cfg.algo, env, iterations=10, seeds=seeds), cfg
+    return make_agent(cfg.algo, env, iterations=10, seeds=seeds), cfg
 
 
 def test_ppo_epochs_shuffle_each_members_own_frames_into_every_minibatch():
@@ -64,7 +64,7 @@ def test_ppo_ratio_is_one_on_the_first_minibatch_and_moves_after_an_update(seeds
     is not, on the next minibatch."""
     from torchrl.envs.utils import ExplorationType, set_exploration_type
 
-    from rlpipe.trainer import make_update
+    from rlpipe.update import make_update
 
     agent, cfg = _agent(["algo=ppo", "env=cartpole", "env.num_envs=2", "algo.num_steps=16", "algo.batch_size=8",
                          "algo.num_epochs=2", "algo.actor.lr=0.01"], seeds=seeds)
@@ -92,7 +92,7 @@ def test_sac_temperature_moves_toward_the_target_entropy(seeds, target, directio
     it, so the temperature must fall. Every member's own temperature moves that way."""
     from tensordict import TensorDict
 
-    from rlpipe.trainer import make_update
+    from rlpipe.update import make_update
 
     agent, _ = _agent(["algo=sac", "env=pendulum", "algo.actor.num_cells=[16]", "algo.critic.num_cells=[16]",
                        f"algo.target_entropy={target}"], seeds=seeds)

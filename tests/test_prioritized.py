@@ -65,7 +65,7 @@ def test_draws_are_proportional_to_priority_within_each_member_with_normalised_i
 def test_a_dqn_step_writes_each_drawn_rows_abs_td_error_back_as_its_priority():
     from rlpipe.algos.dqn import make_agent
     from rlpipe.envs import make_env
-    from rlpipe.trainer import make_update
+    from rlpipe.update import make_update
 
     cfg = compose_config(["algo=dqn", "env=cartpole", "env.num_envs=2", "algo.prioritized_replay.enabled=true",
                           "algo.prioritized_replay.alpha=0.5", "algo.batch_size=16", "algo.buffer_size=64"])

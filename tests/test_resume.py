@@ -18,7 +18,8 @@ import pytest
 import torch
 
 from conftest import ROOT, SMALL, compose_config, flatten, run_train
-from rlpipe.run_outputs import load_checkpoint, read_metrics
+from rlpipe.run_directory import load_checkpoint
+from rlpipe.run_outputs import read_metrics
 
 LONG = [*SMALL, "trainer.iterations=4000", "trainer.checkpoint_every=100"]  # long enough to interrupt
 
@@ -103,7 +104,8 @@ def test_a_run_saved_before_newer_keys_existed_resumes_with_their_old_behaviour(
 def test_checkpoint_restores_every_part_of_the_training_state(tmp_path):
     from rlpipe.algos.dqn import make_agent
     from rlpipe.envs import make_env
-    from rlpipe.trainer import rng_state, set_rng_state, train
+    from rlpipe.seeding import rng_state, set_rng_state
+    from rlpipe.trainer import train
 
     cfg = compose_config([*SMALL, "trainer.iterations=250", "algo.target_update.period=30"])
     train(cfg, tmp_path / "run")

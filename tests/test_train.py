@@ -9,7 +9,8 @@ import torch
 from omegaconf import OmegaConf
 
 from conftest import CONF, ROOT, SMALL, compose_config, flatten, run_train
-from rlpipe.run_outputs import METRIC_COLUMNS, load_checkpoint, read_metrics
+from rlpipe.run_directory import load_checkpoint
+from rlpipe.run_outputs import METRIC_COLUMNS, read_metrics
 from rlpipe.trainer import train
 
 
@@ -146,8 +147,8 @@ def test_a_nan_loss_stops_the_run_and_keeps_the_last_good_checkpoint(tmp_path, m
 
         def step(batch):
             calls["n"] += 1
-            loss = update(batch)
-            return loss * float("nan") if calls["n"] == 150 else loss
+            loss, terms = update(batch)
+            return (loss * float("nan"), terms) if calls["n"] == 150 else (loss, terms)
 
         return step
 
@@ -261,7 +262,7 @@ def test_init_from_starts_every_member_from_a_shipped_policy_and_its_target_too(
     """init_from= is a fresh run (its own config, schedules, exploration) whose policy starts from
     trained weights; here the shipped MountainCar DQN on a changed env (a weaker engine)."""
     from rlpipe.members import member_state_dict
-    from rlpipe.run_outputs import load_checkpoint as load
+    from rlpipe.run_directory import load_checkpoint as load
     from rlpipe.saved_agents import PRETRAINED_DIR
     from rlpipe.trainer import setup
 
@@ -324,13 +325,12 @@ def test_init_from_transfers_the_critic_with_the_policy_unless_told_policy_alone
 def test_member_networks_are_each_members_own_and_load_back_into_another_member():
     """SAC's Q-ensemble leads with its 2 networks, then the members: a member's networks are shaped as
     the recipe trained alone, and member 1's written into member 0 leave member 1 untouched."""
-    from hydra.utils import get_method
-
+    from rlpipe.algos import make_agent
     from rlpipe.envs import make_env
 
     cfg = compose_config(["algo=sac", "env=pendulum"])
     env = make_env(cfg.env, train=True, seed=0)
-    build = get_method(cfg.algo.builder)
+    build = make_agent
     solo, pair = build(cfg.algo, env, iterations=1), build(cfg.algo, env, iterations=1, seeds=[0, 1])
     first, second = pair.member_networks(0), pair.member_networks(1)
     assert {k: v.squeeze().shape for k, v in first.items()} == {
@@ -346,3 +346,41 @@ def test_member_networks_are_each_members_own_and_load_back_into_another_member(
     with pytest.raises(ValueError, match="is \\[2, 1, 256\\] there"):
         solo.load_member_networks(0, {**solo.member_networks(0), next(iter(first)): torch.zeros(2, 1, 256)})
     env.close()
+
+
+TINY = [o for o in SMALL if not o.startswith("algo.")] + [
+    "trainer.iterations=4", "trainer.eval_every=4", "trainer.log_every=1", "trainer.eval_episodes=1",
+    "trainer.final_eval_episodes=1", "trainer.validation_episodes=1", "env.max_episode_steps=20"]
+
+
+@pytest.mark.parametrize(("overrides", "terms"), [
+    (["algo=dqn", "algo.init_random_frames=64", "algo.batch_size=16"], []),
+    (["algo=a2c", "env=cartpole", "algo.num_steps=4"], ["loss_objective", "loss_critic", "loss_entropy"]),
+    (["algo=ppo", "env=cartpole", "algo.num_steps=8", "algo.batch_size=8", "algo.num_epochs=1",
+      "algo.entropy_coef=0.01"], ["loss_objective", "loss_entropy", "loss_critic"]),
+    (["algo=sac", "env=pendulum", "algo.init_random_frames=16", "algo.batch_size=8", "num_seeds=2"],
+     ["loss_actor", "loss_qvalue", "loss_alpha"]),
+], ids=["dqn", "a2c", "ppo", "sac_k2"])
+def test_metrics_hold_each_loss_term_and_their_sum(tmp_path, overrides, terms):
+    """`loss` is the total each member minimised; `loss_<term>` columns hold its parts (CleanRL's
+    losses/* charts), every one the loss module returned, and they add up to `loss`."""
+    summary = train(compose_config([*TINY, *overrides]), tmp_path / "run")
+    for member in sorted((tmp_path / "run").glob("seed_*")) or [tmp_path / "run"]:
+        rows = read_metrics(member / "metrics.csv")
+        assert [c for c in rows[0] if c.startswith("loss_")] == terms
+        trained = [r for r in rows if r["loss"] is not None]
+        assert len(trained) == summary["iterations"]
+        for r in trained if terms else []:
+            assert sum(r[t] for t in terms) == pytest.approx(r["loss"], rel=1e-5, abs=1e-6)
+
+
+def test_a_torchrl_csv_logger_gets_every_column_and_is_closed(tmp_path):
+    """TorchRL's CSVLogger (whose experiment has no `flush`) mirrors the metrics, the loss terms
+    included, and the run closes it through the Logger's own `close`."""
+    cfg = compose_config([*TINY, "algo=a2c", "env=cartpole", "algo.num_steps=4",
+                          "logger.backend={_target_: torchrl.record.loggers.CSVLogger, exp_name: torchrl_csv}"])
+    train(cfg, tmp_path / "run")
+    scalars = {p.stem for p in (tmp_path / "run" / "torchrl_csv" / "scalars").glob("*.csv")}
+    assert {"loss", "loss_objective", "loss_critic", "loss_entropy", "eval_return_mean"} <= scalars
+    rows = (tmp_path / "run" / "torchrl_csv" / "scalars" / "loss_critic.csv").read_text().splitlines()
+    assert len(rows) == 4  # one per iteration (log_every=1), all written out by the close

@@ -1,4 +1,5 @@
-"""What a run leaves in its directory: metrics CSV (+ TensorBoard), checkpoints, curve, summary.
+"""What a run leaves in its directory: metrics CSV (+ a TorchRL logger), curve, summary, train.log
+(its checkpoints: rlpipe/run_directory.py).
 
 Every file is written to a temporary name, fsynced and renamed, so a crash never leaves a
 half-written checkpoint or summary behind.
@@ -19,8 +20,11 @@ from typing import Any
 
 import torch
 
+# Then each loss term (`loss_actor`, `loss_qvalue`, ...: rlpipe.update.loss_terms; their sum is `loss`)
+# and the algorithm's own values (`Agent.metrics`, e.g. DQN's epsilon). Runs saved before the terms had
+# `loss` alone; readers take any columns.
 METRIC_COLUMNS = ["iteration", "frames", "loss", "eval_return_mean", "eval_return_std", "wall_time_s",
-                  "iterations_per_s"]  # then the algorithm's own (`Agent.metrics`, e.g. DQN's epsilon)
+                  "iterations_per_s"]
 
 
 RUN_LOG = logging.getLogger("rlpipe.run")  # the run directory's train.log only (see attach_run_log)
@@ -50,20 +54,6 @@ def atomic_write(path: Path, write: Callable[[Any], None], mode: str = "wb") -> 
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
-
-
-def save_checkpoint(path: Path, state: dict[str, Any]) -> None:
-    atomic_write(path, lambda f: torch.save(state, f))
-
-
-def last_checkpoint(ckpt_dir: Path) -> Path | None:
-    """The newest `iter_*.pt` in a run's checkpoints directory (names sort by iteration)."""
-    found = sorted(ckpt_dir.glob("iter_*.pt"))
-    return found[-1] if found else None
-
-
-def load_checkpoint(path: Path, map_location: str | None = None) -> dict[str, Any]:
-    return torch.load(path, weights_only=True, map_location=map_location)  # never unpickle arbitrary objects
 
 
 def write_json(path: Path, data: dict[str, Any]) -> None:
@@ -117,6 +107,8 @@ class MetricsLog:
 
     def close(self) -> None:
         self._file.close()
+        if self.logger is not None:  # TorchRL's Logger flushes and closes its experiment (event files)
+            self.logger.close()
 
 
 def read_metrics(path: Path) -> list[dict[str, float | None]]:

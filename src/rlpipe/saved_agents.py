@@ -6,20 +6,19 @@ Checkpoints are read with `torch.load(weights_only=True)`: a crafted pickle cann
 
 from __future__ import annotations
 
-import pickle
-import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 
-from hydra.utils import get_method
 from omegaconf import DictConfig
 
 from rlpipe import observation_stats
 from rlpipe.agent import Agent
+from rlpipe.algos import make_agent
 from rlpipe.config import saved_config
 from rlpipe.envs import make_env
 from rlpipe.errors import AgentLoadError
-from rlpipe.run_outputs import last_checkpoint, load_checkpoint
+from rlpipe.members import member_state_dict
+from rlpipe.run_directory import last_checkpoint, read_checkpoint
 
 PRETRAINED_DIR = Path(__file__).resolve().parent / "pretrained"
 
@@ -36,6 +35,12 @@ def pretrained_names() -> list[str]:
     return sorted(p.name for p in PRETRAINED_DIR.iterdir() if (p / "policy.pt").exists())
 
 
+def is_member_dir(run_dir: Path) -> bool:
+    """`seed_<s>/` of a several-seed run: its checkpoints are the run's, shared by every member."""
+    return run_dir.name.startswith("seed_") and (run_dir.parent / "checkpoints").is_dir() and \
+        (run_dir.parent / "config.yaml").is_file()
+
+
 def resolve(run: str | None, pretrained: str | None, checkpoint: str) -> tuple[Path, Path]:
     """(directory holding config.yaml, checkpoint file) for `run=` or `pretrained=`."""
     if (run is None) == (pretrained is None):
@@ -50,9 +55,8 @@ def resolve(run: str | None, pretrained: str | None, checkpoint: str) -> tuple[P
         raise AgentLoadError(f"{run_dir} is not a run directory: it has no config.yaml")
     if checkpoint == "latest":
         latest = last_checkpoint(run_dir / "checkpoints")
-        if latest is None and (run_dir.parent / "checkpoints").is_dir() and (run_dir / "best_policy.pt").is_file():
-            raise AgentLoadError(f"{run_dir} is one member of a several-seed run, whose checkpoints hold all "
-                                 f"members ({run_dir.parent / 'checkpoints'}): use checkpoint=best")
+        if latest is None and is_member_dir(run_dir):  # its slice of the run's shared checkpoint
+            latest = last_checkpoint(run_dir.parent / "checkpoints")
         if latest is None:
             raise AgentLoadError(f"{run_dir} has no checkpoint yet (checkpoints/iter_*.pt)")
         return run_dir, latest
@@ -70,28 +74,6 @@ def resolve(run: str | None, pretrained: str | None, checkpoint: str) -> tuple[P
     if not path.is_file():
         raise AgentLoadError(f"checkpoint {path} does not exist")
     return run_dir, path
-
-
-def read_checkpoint(path: Path) -> dict:
-    if not zipfile.is_zipfile(path):  # torch.save writes zip archives; anything else is not ours
-        with path.open("rb") as f:
-            if f.read(4) == b"PK\x03\x04":  # a zip whose end (the central directory) is missing
-                raise AgentLoadError(f"{path} is truncated or corrupted (an incomplete torch.save archive)")
-        raise AgentLoadError(f"{path} is not a weights file (not a torch.save archive)")
-    try:
-        state = load_checkpoint(path, map_location="cpu")  # a run trained on a GPU loads here too
-    except pickle.UnpicklingError as err:
-        blocked = next((line.strip() for line in str(err).splitlines() if "GLOBAL" in line), None)
-        if blocked is None:  # the pickle stream itself is damaged
-            raise AgentLoadError(f"{path} is truncated or corrupted (its pickled data cannot be read)") from None
-        raise AgentLoadError(f"{path} is not a weights file: it holds pickled objects that "
-                             f"torch.load(weights_only=True) refuses to build. {blocked}") from None
-    except Exception as err:  # a damaged archive fails in many ways (zip, pickle stream, decoding)
-        first = str(err).splitlines()[0] if str(err) else ""
-        raise AgentLoadError(f"{path} is truncated or corrupted ({type(err).__name__}: {first})") from None
-    if not isinstance(state, dict) or not ({"policy", "agent"} & state.keys()) or "algo" not in state:
-        raise AgentLoadError(f"{path} is a torch file but not an rlpipe checkpoint")
-    return state
 
 
 def initial_weights(source: str, algo: str) -> dict:
@@ -117,8 +99,10 @@ def load_agent(run: str | None = None, pretrained: str | None = None, checkpoint
         raise AgentLoadError(f"{path} holds an algo={state['algo']} agent for {state['env']}, but {config_dir} "
                              f"trains algo={cfg.algo.name} on {cfg.env.name}")
     env = make_env(cfg.env, train=True, seed=cfg.seed)
-    agent: Agent = get_method(cfg.algo.builder)(cfg.algo, env, iterations=1)
+    agent: Agent = make_agent(cfg.algo, env, iterations=1)
     env.close()
+    if len(state.get("member_seeds", [])) > 1:  # a member's slice of its run's checkpoint
+        state = member_slice(state, cfg, config_dir, path)
     try:
         if "agent" in state:
             agent.load_state_dict(state["agent"])
@@ -131,3 +115,26 @@ def load_agent(run: str | None = None, pretrained: str | None = None, checkpoint
     if stats is not None:  # the policy reads its observations normalised as in training
         observation_stats.attach(agent, stats)
     return SavedAgent(cfg, agent, path, state.get("iteration"))
+
+
+def member_slice(state: dict, cfg: DictConfig, member_dir: Path, path: Path) -> dict:
+    """Member `cfg.seed`'s policy and observation statistics from a several-seed run's training
+    checkpoint, as its own best_policy.pt holds them: the run's agent is built (all members),
+    loaded, and the member's weights taken out."""
+    seeds = state["member_seeds"]
+    if cfg.seed not in seeds:
+        raise AgentLoadError(f"{path} holds members {seeds}, not {member_dir}'s seed {cfg.seed}")
+    run_cfg = saved_config(member_dir.parent / "config.yaml")
+    env = make_env(run_cfg.env, train=True, seed=seeds[0])
+    run_agent: Agent = make_agent(run_cfg.algo, env, iterations=1, seeds=seeds)
+    env.close()
+    try:
+        run_agent.load_state_dict(state["agent"])
+    except (RuntimeError, KeyError, ValueError) as err:
+        raise AgentLoadError(f"{path} does not fit the networks of {member_dir.parent}/config.yaml "
+                             f"({str(err).splitlines()[0]})") from None
+    k = seeds.index(cfg.seed)
+    stats = state["agent"].get("observation_stats")
+    return {"policy": member_state_dict(run_agent.policy, k), "algo": state["algo"], "env": state["env"],
+            "iteration": state["iteration"],
+            "observation_stats": None if stats is None else {key: v[k].clone() for key, v in stats.items()}}

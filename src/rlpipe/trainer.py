@@ -1,20 +1,19 @@
 """The generic trainer: collector -> (replay buffer) -> loss -> optimizer -> target update ->
 schedules -> evaluation / logging / checkpoints. It knows no algorithm by name; an algorithm module
-(`cfg.algo.builder`) builds the `Agent` it drives.
+(`rlpipe.algos.ALGORITHMS[cfg.algo.name]`) builds the `Agent` it drives.
 
 `num_seeds=K` trains K independent members of one recipe in this process (rlpipe/members.py): the
 agent's networks are stacked, the envs hold every member's copies, and each member gets its own
 outputs in `seed_<s>/`. One seed (K=1) writes them into the run directory itself, as always.
 
 `train` reads in three phases: `setup` (envs, agent, collector, outputs; or a resumed checkpoint),
-`loop` (the training iterations), `finish` (final evaluation of the last and the best weights, and
-each member's summary).
+`loop` (the training iterations), `finish` (rlpipe/selection.py: the final evaluation of the last,
+best and validated weights, and each member's summary). The gradient step is rlpipe/update.py's,
+the run directory and checkpoints rlpipe/run_dir.py's, `init_from` rlpipe/transfer.py's.
 """
 
 from __future__ import annotations
 
-import os
-import random
 import signal
 import sys
 import threading
@@ -26,103 +25,26 @@ from pathlib import Path
 from types import SimpleNamespace
 from typing import Any
 
-import numpy as np
 import torch
-from hydra.utils import get_method, instantiate
+from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf
 from tqdm import tqdm
 
-from rlpipe import env_state, observation_stats
+from rlpipe import observation_stats, run_directory
 from rlpipe.agent import Agent
+from rlpipe.algos import make_agent
 from rlpipe.config import check_config, compile_options
 from rlpipe.envs import make_env
 from rlpipe.errors import CollectorFailed, ConfigError, TrainingDiverged, TrainingInterrupted, TrainingStopped
 from rlpipe.evaluation import episode_returns, episode_std, random_policy
-from rlpipe.members import (
-    clip_grad_norm_per_member,
-    load_member_state_dict,
-    member_loss,
-    member_state_dict,
-    workers_to_member_major,
-)
-from rlpipe.run_outputs import (
-    RUN_LOG,
-    MetricsLog,
-    atomic_write,
-    last_checkpoint,
-    plot_curve,
-    save_checkpoint,
-    versions,
-    write_json,
-)
+from rlpipe.members import member_state_dict, workers_to_member_major
+from rlpipe.run_directory import last_checkpoint
+from rlpipe.run_outputs import RUN_LOG, MetricsLog
+from rlpipe.seeding import SEED_OFFSETS, purpose_seeds, seed_everything, seeds_of
+from rlpipe.selection import finish
+from rlpipe.transfer import start_from
+from rlpipe.update import loss_terms, make_update
 from rlpipe.video import record_episodes
-
-
-def make_update(agent: Agent, compile: bool, compile_options: dict | None = None):
-    """One gradient step on a batch. Each member minimises the sum of the loss module's `loss*`
-    terms, each reduced to that member's mean; the step returns the members' losses ([K]).
-    `compile_options`: inductor options for the compiled loss (rlpipe.config.compile_options)."""
-    named = list(agent.loss.named_parameters())
-    params, dims = [p for _, p in named], [agent.member_dim(name) for name, _ in named]
-    members = agent.members
-
-    def member_losses(batch):
-        losses = agent.loss(batch)
-        return sum(member_loss(v, members) for k, v in losses.items() if k.startswith("loss"))
-
-    # Per-call Python overhead in the loss dominates at these network sizes, so the loss (its forward,
-    # and through AOTAutograd its backward) is compiled. Only the loss: Dynamo will not trace
-    # `Optimizer.zero_grad`, and compiling the whole step split it into three graphs (measured for
-    # the DQN defaults: 1.01 ms per step whole, 0.75 ms loss-only with the algorithms' fused Adam).
-    if compile:
-        settle_lazy_attributes(agent.loss)
-    forward = torch.compile(member_losses, options=compile_options or None) if compile else member_losses
-
-    def update(batch):
-        loss = forward(batch)
-        agent.optimizer.zero_grad(set_to_none=True)
-        loss.sum().backward()  # members share no parameter: each gets exactly its own gradient
-        if agent.max_grad_norm is not None:
-            clip_grad_norm_per_member(params, agent.max_grad_norm, members, dims)
-        agent.optimizer.step()
-        return loss.detach()
-
-    return update
-
-
-def settle_lazy_attributes(loss: torch.nn.Module) -> None:
-    """TorchRL's losses and value estimators fill some attributes on their first call (DQNLoss's
-    `in_keys`, GAE's `vmap_randomness`). Compiled, that first call is traced with them unset and
-    the second call recompiles (measured: the recompile took 2.5 s for DQN; one more graph for A2C's
-    GAE). Reading them once first, eagerly, leaves nothing for the first call to fill."""
-    for module in loss.modules():
-        for name in ("in_keys", "vmap_randomness"):
-            if isinstance(getattr(type(module), name, None), property):
-                try:
-                    getattr(module, name)
-                except AttributeError:  # DistributionalDQNLoss has the property but never sets in_keys
-                    pass
-
-
-def seed_everything(seed: int) -> None:
-    random.seed(seed)
-    np.random.seed(seed)
-    torch.manual_seed(seed)
-
-
-def rng_state() -> dict:
-    """torch, numpy and Python RNG states as tensors and plain values (loadable with weights_only)."""
-    _, key, pos, has_gauss, cached = np.random.get_state()
-    return {"torch": torch.get_rng_state(), "python": random.getstate(),
-            "numpy": {"key": torch.from_numpy(key.astype(np.int64)), "pos": pos, "has_gauss": has_gauss,
-                      "cached": cached}}
-
-
-def set_rng_state(state: dict) -> None:
-    torch.set_rng_state(state["torch"])
-    random.setstate(state["python"])
-    n = state["numpy"]
-    np.random.set_state(("MT19937", n["key"].numpy().astype(np.uint32), n["pos"], n["has_gauss"], n["cached"]))
 
 
 class StopRequest:
@@ -238,28 +160,7 @@ class Run:
             self.stopped_by = "on_evaluate"
 
     def checkpoint(self) -> None:
-        """Everything a resumed run needs; written atomically, the oldest beyond keep_checkpoints removed."""
-        cfg = self.cfg
-        state = {"agent": self.agent.state_dict(), "iteration": self.iteration, "frames": self.frames,
-                 "algo": cfg.algo.name, "env": cfg.env.name, "config": OmegaConf.to_container(cfg, resolve=True),
-                 "member_seeds": self.seeds, "rng": rng_state(), "candidates": [m.candidates for m in self.members],
-                 "last_eval": [self.eval_mean.tolist(), self.eval_std.tolist()],
-                 "random_return": self.random_return, "wall_time_s": time.perf_counter() - self.start,
-                 "envs": env_state.collector_snapshot(self.collector, self.eval_env)}  # None: not restorable
-        try:
-            save_checkpoint(self.ckpt_dir / f"iter_{self.iteration:08d}.pt", state)
-        # Full disk, lost permissions: the previous checkpoints are untouched. torch's zip writer
-        # reports a full disk as a RuntimeError ("unexpected pos"), not an OSError.
-        except (OSError, RuntimeError) as err:
-            reason = getattr(err, "strerror", None) or str(err).strip().splitlines()[0]
-            if isinstance(err, RuntimeError):
-                reason = f"{reason}: the disk is probably full"
-            last = last_checkpoint(self.ckpt_dir)
-            raise OSError(f"could not save the checkpoint at iteration {self.iteration} in {self.ckpt_dir} "
-                          f"({reason}); " + (f"the last good one is {last}" if last is not None else
-                                             "no checkpoint has been saved yet")) from err
-        for old in sorted(self.ckpt_dir.glob("iter_*.pt"))[: -self.t.keep_checkpoints]:
-            old.unlink()
+        run_directory.checkpoint(self)
 
     def solo_policy(self, k: int):
         """Member k's current policy as the one-seed network (videos: an env of one copy)."""
@@ -267,7 +168,7 @@ class Run:
             return self.agent.policy
         if self._solo is None:
             env = make_env(self.cfg.env, train=True, seed=self.members[0].seed)
-            self._solo = get_method(self.cfg.algo.builder)(self.cfg.algo, env, iterations=1,
+            self._solo = make_agent(self.cfg.algo, env, iterations=1,
                                                            device=self.cfg.get("device", "cpu")).policy
             env.close()
         self._solo.load_state_dict(member_state_dict(self.agent.policy, k))
@@ -294,38 +195,63 @@ def train(cfg: DictConfig, run_dir: Path, resume: bool = False, member_seeds: li
 def setup(cfg: DictConfig, run_dir: Path, resume: bool, member_seeds: list[int] | None,
           on_evaluate: Callable[[int, list[float]], bool] | None = None) -> Run:
     check_config(cfg)
-    ckpt_dir = run_dir / "checkpoints"
     resumed = None
     if resume:
-        latest, resumed = newest_readable_checkpoint(ckpt_dir, run_dir)
+        latest, resumed = run_directory.newest_readable_checkpoint(run_dir / "checkpoints", run_dir)
         member_seeds = resumed["member_seeds"]
         print(f"resuming {run_dir} from {latest.name} (iteration {resumed['iteration']})", file=sys.stderr)
-    seeds = list(member_seeds) if member_seeds is not None else [cfg.seed + k for k in range(cfg.num_seeds)]
+    seeds = list(member_seeds) if member_seeds is not None else seeds_of(cfg.seed, cfg.num_seeds)
     if len(set(seeds)) != len(seeds):
         raise ConfigError(f"the members' seeds must differ: {seeds}")
-    several = len(seeds) > 1
-    members = [Member(s, run_dir / f"seed_{s}" if several else run_dir) for s in seeds]
-    try:
-        run_dir.mkdir(parents=True, exist_ok=True)
-        if not resume:
-            claim(run_dir)
-            write_config(run_dir, cfg)
-            for m in members if several else []:  # each member's config: a one-seed run of the recipe
-                write_config(m.dir, OmegaConf.merge(cfg, {"seed": m.seed, "num_seeds": 1}))
-    except OSError as err:
-        raise ConfigError(f"cannot write to the run directory {run_dir}: {err.strerror}") from None
+    members = [Member(s, d) for s, d in zip(seeds, run_directory.member_dirs(run_dir, seeds), strict=True)]
+    run_directory.prepare(run_dir, cfg, seeds, resume)
     t = SimpleNamespace(**OmegaConf.to_container(cfg.trainer))
     torch.set_num_threads(t.torch_threads)
     seed_everything(cfg.seed)
 
     device = cfg.get("device", "cpu")
     spec_env = make_env(cfg.env, train=True, seed=seeds[0])  # one member's env: what the networks are shaped by
-    eval_env = make_env(cfg.env, train=False, seed=[s + 1 for s in seeds], num_envs=t.eval_episodes, device=device)
-    make_agent = get_method(cfg.algo.builder)
-    agent: Agent = make_agent(cfg.algo, spec_env, iterations=t.iterations,
-                              seeds=seeds if several else None, device=device)
+    eval_env = make_env(cfg.env, train=False, seed=purpose_seeds(seeds, "eval"), num_envs=t.eval_episodes,
+                        device=device)
+    agent = build_agent(cfg, spec_env, seeds, t.iterations, resumed)
+    if agent.env_transforms is not None:  # built before the agent: building it later shifts the seeds' streams
+        for transform in agent.env_transforms():
+            eval_env.append_transform(transform)
+    collector, warmup_frames = build_collector(cfg, agent, seeds, t.iterations,
+                                               resumed["frames"] if resumed is not None else 0)
+    update = make_update(agent, t.compile and agent.compilable, compile_options(t.compile_options))
+    run = Run(cfg, t, run_dir, agent, collector, eval_env, members, update, warmup_frames, on_evaluate=on_evaluate)
+    per_member = agent.frames_per_batch * cfg.collector.get("num_workers", 1) // len(seeds)
+    RUN_LOG.info(f"{'resuming' if resume else 'training'} algo={cfg.algo.name} on {cfg.env.name} "
+                 f"({cfg.env.get('backend', 'gymnasium')} backend), seeds {seeds}, {t.iterations} iterations of "
+                 f"{per_member} frames per member, device {device}, in {run_dir}")
+    # Resumed: rows logged after the checkpoint are dropped, as those iterations run again.
+    columns = [*loss_terms(agent.loss), *agent.metrics()]
+    for m in members:
+        m.logger = instantiate(cfg.logger.backend, log_dir=str(m.dir)) if cfg.logger.backend else None
+        m.metrics = MetricsLog(m.dir / "metrics.csv", m.logger, extra_columns=columns,
+                               keep_until_iteration=resumed["iteration"] if resumed is not None else None)
+
+    if resumed is None:
+        random_returns = episode_returns(eval_env, random_policy(eval_env), cfg.env.max_episode_steps)
+        run.random_return = random_returns.reshape(len(seeds), -1).mean(1).tolist()
+        run.evaluate()
+        run.start = time.perf_counter()
+        log_row(run, None, evaluated=True, wall_time=0.0, rate=None)
+    else:
+        run_directory.restore(run, resumed)
+    return run
+
+
+def build_agent(cfg: DictConfig, spec_env, seeds: list[int], iterations: int, resumed: dict | None) -> Agent:
+    """The algorithm's agent for these members (shaped by `spec_env`, closed here), its weights
+    resumed or transferred (`init_from`), and the observation statistics it normalises by attached
+    (resumed, transferred or measured)."""
+    agent: Agent = make_agent(cfg.algo, spec_env, iterations=iterations,
+                                                seeds=seeds if len(seeds) > 1 else None,
+                                                device=cfg.get("device", "cpu"))
     spec_env.close()
-    stats = None  # the observation statistics this run normalises by: resumed, transferred or measured
+    stats = None
     if resumed is not None:
         agent.load_state_dict(resumed["agent"])
         stats = resumed["agent"].get("observation_stats")
@@ -335,155 +261,48 @@ def setup(cfg: DictConfig, run_dir: Path, resume: bool, member_seeds: list[int] 
         stats = observation_stats.measure(cfg.env, seeds, cfg.env.observation_stats_steps)
     if stats is not None:  # a transferred policy keeps the normalisation it was trained with
         observation_stats.attach(agent, stats)
-    done_frames = resumed["frames"] if resumed is not None else 0
-    if agent.env_transforms is not None:  # built before the agent: building it later shifts the seeds' streams
-        for transform in agent.env_transforms():
-            eval_env.append_transform(transform)
+    return agent
+
+
+def build_collector(cfg: DictConfig, agent: Agent, seeds: list[int], iterations: int, done_frames: int):
+    """The configured TorchRL collector over every member's training copies, and the warm-up's
+    frames (whole batches of random frames, as the collectors round them: iterations count exactly)."""
     # Factories, not envs: worker processes build their own, each worker's copies with their own seeds.
     num_workers = cfg.collector.get("num_workers", 1)
-    env_factories = [partial(make_env, cfg.env, train=True, seed=[s + w * cfg.env.num_envs for s in seeds],
-                             policy_transforms=agent.env_transforms, device=device) for w in range(num_workers)]
+    train_seeds = purpose_seeds(seeds, "train")
+    env_factories = [partial(make_env, cfg.env, train=True, seed=[s + w * cfg.env.num_envs for s in train_seeds],
+                             policy_transforms=agent.env_transforms, device=cfg.get("device", "cpu"))
+                     for w in range(num_workers)]
     frames_per_batch = agent.frames_per_batch * num_workers
     postproc = agent.postproc
-    if several and num_workers > 1:  # every worker steps every member's copies: regroup them by member
+    if len(seeds) > 1 and num_workers > 1:  # every worker steps every member's copies: regroup them by member
         postproc = partial(workers_to_member_major, members=len(seeds), then=agent.postproc)
-    # Whole batches of random frames, as the collectors round them: iterations count exactly.
     warmup_frames = -(-agent.init_random_frames // frames_per_batch) * frames_per_batch
     collector = instantiate(
         cfg.collector, _convert_="all",  # the factories list stays a plain list
         create_env_fn=env_factories[0] if num_workers == 1 else env_factories,
         policy=agent.collect_policy, frames_per_batch=frames_per_batch,
-        total_frames=warmup_frames + t.iterations * frames_per_batch - done_frames,
+        total_frames=warmup_frames + iterations * frames_per_batch - done_frames,
         init_random_frames=max(0, warmup_frames - done_frames), postproc=postproc,
     )
-    update = make_update(agent, t.compile and agent.compilable, compile_options(t.compile_options))
-    run = Run(cfg, t, run_dir, agent, collector, eval_env, members, update, warmup_frames, on_evaluate=on_evaluate)
-    RUN_LOG.info(f"{'resuming' if resume else 'training'} algo={cfg.algo.name} on {cfg.env.name} "
-                 f"({cfg.env.get('backend', 'gymnasium')} backend), seeds {seeds}, {t.iterations} iterations of "
-                 f"{frames_per_batch // len(seeds)} frames per member, device {device}, in {run_dir}")
-    # Resumed: rows logged after the checkpoint are dropped, as those iterations run again.
-    for m in members:
-        m.logger = instantiate(cfg.logger.backend, log_dir=str(m.dir)) if cfg.logger.backend else None
-        m.metrics = MetricsLog(m.dir / "metrics.csv", m.logger, extra_columns=list(agent.metrics()),
-                               keep_until_iteration=resumed["iteration"] if resumed is not None else None)
-
-    if resumed is None:
-        random_returns = episode_returns(eval_env, random_policy(eval_env), cfg.env.max_episode_steps)
-        run.random_return = random_returns.reshape(len(seeds), -1).mean(1).tolist()
-        run.evaluate()
-        run.start = time.perf_counter()
-        log_row(run, loss=None, evaluated=True, wall_time=0.0, rate=None)
-    else:
-        run.random_return = resumed["random_return"]
-        run.eval_mean, run.eval_std = (torch.tensor(x) for x in resumed["last_eval"])
-        # Checkpoints written before the candidates list held each member's best alone ("best").
-        n = len(members)
-        for m, candidates, best in zip(members, resumed.get("candidates", [[]] * n), resumed.get("best", [None] * n),
-                                       strict=True):
-            m.candidates = candidates or ([best] if best is not None and best["policy"] is not None else [])
-        run.start = time.perf_counter() - resumed["wall_time_s"]
-        run.iteration, run.frames = resumed["iteration"], resumed["frames"]
-        if resumed.get("envs") is not None:  # classic-control envs continue their episodes exactly
-            env_state.collector_restore(collector, eval_env, resumed["envs"])
-        else:
-            print("resume: these envs start new episodes (their simulator state cannot be saved)", file=sys.stderr)
-        set_rng_state(resumed["rng"])
-    return run
+    return collector, warmup_frames
 
 
-def start_from(agent: Agent, source: str, algo: str, parts: str = "all") -> dict | None:
-    """`init_from=`: every member starts from a trained agent's weights: with `parts=all` every network
-    it was trained with (the policy and its critic or Q-networks: an actor fine-tuned against a fresh
-    critic is pulled off course before the critic has learned, README "Transfer"), with `parts=policy`
-    the policy alone. The rest (optimizer, exploration, replay) starts fresh as the config says, and
-    target networks copy the loaded weights. A network of another shape is refused in one line.
-    Returns the observation statistics the policy was trained with (None if it had none)."""
-    from rlpipe.errors import AgentLoadError
-    from rlpipe.saved_agents import initial_weights
-
-    try:
-        state = initial_weights(source, algo)
-    except AgentLoadError as err:
-        raise ConfigError(f"init_from={source}: {err}") from None
-    here = member_state_dict(agent.policy, 0)
-    policy = state["policy"]
-    if policy.keys() != here.keys():
-        raise ConfigError(f"init_from={source}: its policy has other layers than this run's "
-                          f"({sorted(policy.keys() ^ here.keys())[:3]} in one only)")
-    for key, value in here.items():
-        if policy[key].shape != value.shape:
-            raise ConfigError(f"init_from={source}: its policy does not fit this run's network ({key} is "
-                              f"{list(policy[key].shape)} there, {list(value.shape)} here)")
-    networks = state["networks"] if parts == "all" else None
-    if parts == "all" and networks is None:
-        print(f"init_from={source}: its file holds the policy alone (saved before critics were): "
-              "the other networks start fresh", file=sys.stderr)
-    for k in range(agent.members):
-        load_member_state_dict(agent.policy, k, policy)
-        if networks is not None:
-            try:
-                agent.load_member_networks(k, networks)
-            except ValueError as err:
-                raise ConfigError(f"init_from={source}: its networks do not fit this run's: {err} "
-                                  "(init_from_parts=policy loads its policy alone)") from None
-    if agent.target_updater is not None:  # TorchRL initialised the targets from the random weights
-        agent.target_updater.initialized = False
-        agent.target_updater.init_()
-    if state["observation_stats"] is None:
-        return None
-    return {key: value.expand(agent.members, -1) for key, value in state["observation_stats"].items()}
-
-
-def claim(run_dir: Path) -> None:
-    """A new run takes its directory for itself, atomically: a directory that holds (or is being
-    given) another run is refused, never written into; only `resume=` continues a run."""
-    try:
-        os.close(os.open(run_dir / ".run", os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644))
-    except FileExistsError:
-        raise ConfigError(f"{run_dir} already holds a run: a new run never writes into it (continue that one "
-                          f"with resume={run_dir}, or give this one another hydra.run.dir)") from None
-
-
-def newest_readable_checkpoint(ckpt_dir: Path, run_dir: Path) -> tuple[Path, dict]:
-    """The newest checkpoint that reads back as one; a corrupt, truncated or crafted newer one is
-    named in one line and set aside (renamed `*.unreadable`), and the one before it is tried."""
-    from rlpipe.errors import AgentLoadError
-    from rlpipe.saved_agents import read_checkpoint
-
-    candidates = sorted(ckpt_dir.glob("iter_*.pt"), reverse=True)
-    if not candidates:
-        raise ConfigError(f"resume={run_dir}: there is no checkpoint to resume from in {ckpt_dir}")
-    for path in candidates:
-        try:
-            state = read_checkpoint(path)
-            if "agent" not in state or "member_seeds" not in state:
-                raise AgentLoadError(f"{path} is not a full training checkpoint")
-            return path, state
-        except AgentLoadError as err:
-            path.rename(path.with_name(path.name + ".unreadable"))
-            print(f"resume: {err}; set aside as {path.name}.unreadable, trying the checkpoint before it",
-                  file=sys.stderr)
-    raise ConfigError(f"resume={run_dir}: none of the {len(candidates)} checkpoints in {ckpt_dir} can be read")
-
-
-def write_config(directory: Path, cfg: DictConfig) -> None:
-    atomic_write(directory / "config.yaml", lambda f: f.write(OmegaConf.to_yaml(cfg, resolve=True)), mode="w")
-
-
-def log_row(run: Run, loss: torch.Tensor | None, evaluated: bool, wall_time: float,
-            rate: float | None) -> dict[str, float]:
-    """One metrics row per member: its own loss, evaluation and frames, and the algorithm's values
+def log_row(run: Run, step: tuple | None, evaluated: bool, wall_time: float, rate: float | None) -> dict[str, float]:
+    """One metrics row per member: its own losses (the last gradient step's total, and each term's:
+    `step` is what the update returned), evaluation and frames, and the algorithm's values
     (`Agent.metrics`: one for all members, or a list with each member's own). Returns the latter's
     members' means, for the progress bar."""
     extra = run.agent.metrics()
-    frames = run.frames // len(run.members)
-    losses = [None] * len(run.members) if loss is None else loss.tolist()
-    means, stds = (run.eval_mean.tolist(), run.eval_std.tolist()) if evaluated else ([None] * len(run.members),) * 2
+    frames, n = run.frames // len(run.members), len(run.members)
+    losses = [None] * n if step is None else step[0].tolist()
+    terms = {} if step is None else {key: v.tolist() for key, v in step[1].items()}
+    means, stds = (run.eval_mean.tolist(), run.eval_std.tolist()) if evaluated else ([None] * n,) * 2
     for k, (m, member_loss_value, mean, std) in enumerate(zip(run.members, losses, means, stds, strict=True)):
         own = {key: v[k] if isinstance(v, list) else v for key, v in extra.items()}
         m.metrics.log({"iteration": run.iteration, "frames": frames, "loss": member_loss_value,
-                       "eval_return_mean": mean, "eval_return_std": std, "wall_time_s": wall_time,
-                       "iterations_per_s": rate, **own})
+                       **{key: v[k] for key, v in terms.items()}, "eval_return_mean": mean, "eval_return_std": std,
+                       "wall_time_s": wall_time, "iterations_per_s": rate, **own})
     return {key: sum(v) / len(v) if isinstance(v, list) else v for key, v in extra.items()}
 
 
@@ -492,7 +311,7 @@ def loop(run: Run) -> None:
     signal asks to stop (then a checkpoint is saved at the end of the iteration in progress)."""
     agent, t = run.agent, run.t
     last_time, last_iteration = time.perf_counter(), run.iteration
-    loss = None
+    step = None
     bar = tqdm(total=t.iterations, initial=run.iteration, disable=not t.progress_bar, mininterval=1.0,
                dynamic_ncols=True)
     with StopRequest() as stop:
@@ -505,7 +324,8 @@ def loop(run: Run) -> None:
                 continue
             run.iteration += 1
             for minibatch in agent.minibatches(batch):  # replay draws, the fresh batch, or PPO's epochs
-                loss = run.update(minibatch)
+                step = run.update(minibatch)
+                loss = step[0]
                 if not torch.isfinite(loss).all():  # stop before a poisoned step reaches a checkpoint
                     values = loss.item() if agent.members == 1 else loss.tolist()
                     diverged(run, f"the loss is {values}", (~torch.isfinite(loss)).nonzero()[0].item())
@@ -524,13 +344,13 @@ def loop(run: Run) -> None:
                 now = time.perf_counter()
                 rate = (run.iteration - last_iteration) / (now - last_time)
                 last_iteration, last_time = run.iteration, now
-                extra = log_row(run, loss, evaluated, now - run.start, rate)
+                extra = log_row(run, step, evaluated, now - run.start, rate)
                 bar.update(run.iteration - bar.n)
                 bar.set_postfix(progress_fields(run, extra))
             if t.video_every and run.iteration % t.video_every == 0:  # only this env renders (rendering is slow)
                 m = run.members[0]
                 record_episodes(run.cfg.env, run.solo_policy(0), m.dir / "videos" / f"iter_{run.iteration:08d}",
-                                episodes=1, seed=m.seed + 3,
+                                episodes=1, seed=m.seed + SEED_OFFSETS["video"],
                                 policy_transforms=observation_stats.member_transforms(agent, 0))
             if run.iteration % t.checkpoint_every == 0 and run.iteration < t.iterations:
                 run.checkpoint()
@@ -564,107 +384,3 @@ def check_parameters(run: Run) -> None:
         finite = torch.isfinite(p).movedim(run.agent.member_dim(name), 0).reshape(run.agent.members, -1).all(1)
         if not finite.all():
             diverged(run, f"non-finite values in {name}", (~finite).nonzero()[0].item())
-
-
-def validate(run: Run, last_policies: list[dict], mean_returns: Callable[[], torch.Tensor],
-             load: Callable[[list[dict]], None]) -> list[list[dict]]:
-    """`trainer.final_policy=validated`: each member's candidates (its best few periodic evaluations'
-    weights, and its last weights), each re-evaluated on the same `validation_episodes` episodes of
-    their own (seeds s + 4: neither the periodic evaluations' nor the final test episodes). A
-    maximum over ~150 ten-episode evaluations is mostly luck; on 50 fresh episodes the luck is
-    small. Returns every member's candidates with their validation mean."""
-    options = [[*m.candidates, {"eval_return_mean": run.eval_mean[k].item(), "iteration": run.iteration,
-                                "policy": last_policies[k], "networks": run.agent.member_networks(k), "last": True}]
-               for k, m in enumerate(run.members)]
-    # Candidate j of every member at once; a member with fewer candidates repeats its last.
-    for j in range(max(len(o) for o in options)):
-        load([o[min(j, len(o) - 1)]["policy"] for o in options])
-        means = mean_returns().tolist()
-        for k, o in enumerate(options):
-            if j < len(o):
-                o[j]["validation_return_mean"] = means[k]
-    return options
-
-
-def save_policy(path: Path, candidate: dict, cfg: DictConfig, stats: dict | None) -> None:
-    """A member's chosen weights: its policy, every network it was trained with (for `init_from`)
-    and the observation statistics its policy reads through (None without)."""
-    save_checkpoint(path, {"policy": candidate["policy"], "networks": candidate.get("networks"),
-                           "observation_stats": stats, "iteration": candidate["iteration"],
-                           "algo": cfg.algo.name, "env": cfg.env.name})
-
-
-def finish(run: Run) -> dict:
-    """Evaluates the last and each member's best weights (and with `final_policy=validated` the
-    validated ones) on the same fresh episodes, writes each member's best_policy.pt (and
-    validated_policy.pt), summary.json and curve; returns the run's summary (one seed: its own)."""
-    cfg, t, agent = run.cfg, run.t, run.agent
-    train_time = time.perf_counter() - run.start
-    seeds, k_members = run.seeds, len(run.members)
-
-    def returns(seed_offset: int, episodes: int) -> torch.Tensor:  # [K, episodes], the same episodes each call
-        env = make_env(cfg.env, train=False, seed=[s + seed_offset for s in seeds], num_envs=episodes,
-                       policy_transforms=agent.env_transforms, device=cfg.get("device", "cpu"))
-        r = episode_returns(env, agent.policy, cfg.env.max_episode_steps).reshape(k_members, -1)
-        env.close()
-        return r
-
-    def final_returns() -> list[dict[str, float]]:  # the test episodes (seeds s + 2), never chosen on
-        return [{"mean": x.mean().item(), "std": episode_std(x).item(), "min": x.min().item(), "max": x.max().item()}
-                for x in returns(2, t.final_eval_episodes)]
-
-    def load(policies: list[dict]) -> None:
-        for k, policy in enumerate(policies):
-            load_member_state_dict(agent.policy, k, policy)
-
-    last_policies = [member_state_dict(agent.policy, k) for k in range(k_members)]
-    last = final_returns()
-    for k, m in enumerate(run.members):
-        save_policy(m.dir / "best_policy.pt", m.best, cfg, observation_stats.member_stats(agent, k))
-    load([m.best["policy"] for m in run.members])
-    best_eval = final_returns()
-    validation = validated = None
-    if t.final_policy == "validated":
-        validation = validate(run, last_policies, lambda: returns(4, t.validation_episodes).mean(1), load)
-        chosen = [max(v, key=lambda c: c["validation_return_mean"]) for v in validation]
-        load([c["policy"] for c in chosen])
-        validated = final_returns()
-        for k, (m, c) in enumerate(zip(run.members, chosen, strict=True)):
-            save_policy(m.dir / "validated_policy.pt", c, cfg, observation_stats.member_stats(agent, k))
-    summaries = []
-    for k, m in enumerate(run.members):
-        final = {"best_eval": best_eval, "last": last, "validated": validated}[t.final_policy][k]
-        summary = {
-            "algo": cfg.algo.name, "env": cfg.env.name, "seed": m.seed, "iterations": run.iteration,
-            "frames": run.frames // k_members, "final_eval_episodes": t.final_eval_episodes,
-            "final_policy": t.final_policy, **{f"final_return_{key}": v for key, v in final.items()},
-            "last_policy_return": last[k], "best_eval_policy_return": best_eval[k],
-            "best_eval_iteration": m.best["iteration"], "best_eval_return_mean": m.best["eval_return_mean"],
-            **({} if validation is None else {
-                "validated_policy_return": validated[k], "validated_iteration": chosen[k]["iteration"],
-                "validation": [{key: v for key, v in c.items() if key not in ("policy", "networks")}
-                               for c in validation[k]]}),
-            "random_policy_return": run.random_return[k], "last_eval_return_mean": run.eval_mean[k].item(),
-            "wall_time_s": train_time, "iterations_per_s": run.iteration / train_time, "versions": versions(),
-        }
-        if k_members > 1:
-            summary["run_members"] = k_members  # trained with the others in one process: the wall time is shared
-        write_json(m.dir / "summary.json", summary)
-        plot_curve(m.dir / "metrics.csv", m.dir / "training_curve.png", title=f"Training Progress ({cfg.env.name})",
-                   ylim=cfg.env.get("plot_ylim"), baseline=run.random_return[k])
-        if m.logger is not None:
-            m.logger.experiment.flush()
-        summaries.append(summary)
-    if k_members == 1:
-        return summaries[0]
-    finals = np.array([s["final_return_mean"] for s in summaries])
-    overall = {"algo": cfg.algo.name, "env": cfg.env.name, "seeds": seeds, "final_policy": t.final_policy,
-               "final_eval_episodes": t.final_eval_episodes, "final_return_mean": float(finals.mean()),
-               "final_return_std": float(finals.std()), "final_return_min": float(finals.min()),
-               "final_return_max": float(finals.max()), "members": {str(s["seed"]): s["final_return_mean"]
-                                                                     for s in summaries},
-               "iterations": run.iteration, "frames": run.frames, "wall_time_s": train_time,
-               "iterations_per_s": run.iteration / train_time,
-               "seed_iterations_per_s": k_members * run.iteration / train_time, "versions": versions()}
-    write_json(run.dir / "run_summary.json", overall)
-    return overall

@@ -1,0 +1,66 @@
+"""The gradient step: loss -> backward -> (per-member clipping) -> optimizer, compiled.
+
+Each member minimises the sum of the loss module's `loss*` terms, each reduced to that member's mean.
+The step returns every term per member as well, so that the metrics show the actor's, critic's,
+temperature's and entropy's losses apart (`loss_actor`, `loss_qvalue`, ...), as CleanRL logs them.
+"""
+
+from __future__ import annotations
+
+import torch
+
+from rlpipe.agent import Agent
+from rlpipe.members import clip_grad_norm_per_member, member_loss
+
+
+def loss_terms(loss: torch.nn.Module) -> list[str]:
+    """The `loss*` entries the loss module returns, in its order (the metrics' per-term columns).
+    A loss with a single `loss` entry (DQN's) has no terms beside the total."""
+    keys = getattr(loss, "out_keys", None) or ["loss"]
+    return [k for k in keys if k.startswith("loss") and k != "loss"]
+
+
+def make_update(agent: Agent, compile: bool, compile_options: dict | None = None):
+    """One gradient step on a batch; returns (each member's total loss [K], {term: [K]}).
+    `compile_options`: inductor options for the compiled loss (rlpipe.config.compile_options)."""
+    named = list(agent.loss.named_parameters())
+    params, dims = [p for _, p in named], [agent.member_dim(name) for name, _ in named]
+    members = agent.members
+
+    def member_losses(batch):
+        losses = agent.loss(batch)
+        terms = {k: member_loss(v, members) for k, v in losses.items() if k.startswith("loss")}
+        return sum(terms.values()), terms
+
+    # Per-call Python overhead in the loss dominates at these network sizes, so the loss (its forward,
+    # and through AOTAutograd its backward) is compiled. Only the loss: Dynamo will not trace
+    # `Optimizer.zero_grad`, and compiling the whole step split it into three graphs (measured for
+    # the DQN defaults: 1.01 ms per step whole, 0.75 ms loss-only with the algorithms' fused Adam).
+    if compile:
+        settle_lazy_attributes(agent.loss)
+    forward = torch.compile(member_losses, options=compile_options or None) if compile else member_losses
+
+    def update(batch):
+        loss, terms = forward(batch)
+        agent.optimizer.zero_grad(set_to_none=True)
+        loss.sum().backward()  # members share no parameter: each gets exactly its own gradient
+        if agent.max_grad_norm is not None:
+            clip_grad_norm_per_member(params, agent.max_grad_norm, members, dims)
+        agent.optimizer.step()
+        return loss.detach(), {k: v.detach() for k, v in terms.items() if k != "loss"}
+
+    return update
+
+
+def settle_lazy_attributes(loss: torch.nn.Module) -> None:
+    """TorchRL's losses and value estimators fill some attributes on their first call (DQNLoss's
+    `in_keys`, GAE's `vmap_randomness`). Compiled, that first call is traced with them unset and
+    the second call recompiles (measured: the recompile took 2.5 s for DQN; one more graph for A2C's
+    GAE). Reading them once first, eagerly, leaves nothing for the first call to fill."""
+    for module in loss.modules():
+        for name in ("in_keys", "vmap_randomness"):
+            if isinstance(getattr(type(module), name, None), property):
+                try:
+                    getattr(module, name)
+                except AttributeError:  # DistributionalDQNLoss has the property but never sets in_keys
+                    pass
