@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
-# Learning benchmark for MountainCar DQN in 120k env steps (issue 14; README "MountainCar in 120k env
-# steps" and "Reward shaping"): each row one process with all its members, JOBS rows at a time.
+# Learning benchmark for MountainCar DQN in 120k env steps (issue 14; docs/algorithms/dqn.md "MountainCar
+# in 120k env steps: `experiment=mountaincar_dqn_120k`" and "Reward shaping: the tutorial's bonus
+# against potential-based"): each row one process with all its members, JOBS rows at a time.
 #   bash benchmarks/learning_dqn_120k.sh [OUT_DIR] [row ...]
 # rows: recipe (seeds 0-4), fresh (seeds 100-104), one_step, potential, no_shaping, rainbow (seeds 0-2),
 #       defaults_potential, defaults_no_shaping (the defaults' 600k frames, seeds 0-2),

@@ -6,7 +6,8 @@ Acts with the noise alone (a zero action plus the noise, clipped to [-1, 1]; no 
 Gymnasium's env, for TorchRL's `OrnsteinUhlenbeckProcessModule` as `algo.ou_noise` builds it (noise +=
 theta (0 - noise) dt + sigma sqrt(dt) N(0, 1), from 0 at the episode start) at several dt, and for
 uniform random actions (SAC's warm-up). A recipe's exploration must reach the flag before SAC can learn that
-it pays; README "SAC on MountainCarContinuous" reads this table.
+it pays; docs/algorithms/sac.md "MountainCarContinuous: exploration by correlated noise
+(`algo.ou_noise`)" reads this table.
 """
 
 from __future__ import annotations

@@ -1,7 +1,7 @@
-"""Stable-Baselines3 on the same frames, one seed, for the PPO/SAC wall-time comparison (README
-"Learning: PPO and SAC"): RL Zoo's hyperparameters (hyperparams/ppo.yml, sac.yml) as the tuned
-configs here use them (no gSDE, except Zoo's SAC MountainCarContinuous, run as Zoo runs it), one
-torch thread, then 100 deterministic episodes.
+"""Stable-Baselines3 on the same frames, one seed, for the PPO/SAC wall-time comparison
+(docs/algorithms/ppo.md and docs/algorithms/sac.md, "Learning"): RL Zoo's hyperparameters
+(hyperparams/ppo.yml, sac.yml) as the tuned configs here use them (no gSDE, except Zoo's SAC
+MountainCarContinuous, run as Zoo runs it), one torch thread, then 100 deterministic episodes.
 
     pip install -e ".[bench]"
     python benchmarks/sb3_reference.py ppo_cartpole ppo_pendulum sac_pendulum [--seed 0]

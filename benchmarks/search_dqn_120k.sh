@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The real search (issue 16; README "Searches: a real one"): 20 trials x 3 members (seeds 0-2) of the
+# The real search (issue 16; docs/benchmarks.md "Searches: a real one"): 20 trials x 3 members (seeds 0-2) of the
 # 120k-step MountainCar recipe, two trial processes at a time; then the best trial's parameters and
 # the hand-tuned recipe each re-run on 5 fresh seeds (200-204), one process each, side by side.
 #   bash benchmarks/search_dqn_120k.sh [SEARCH_DIR] [OUT_DIR] [extra search overrides ...]

@@ -3,7 +3,8 @@
 Copies the run's reported policy (validated_policy.pt where the run has one, else the
 best-evaluated best_policy.pt) and its resolved config into src/rlpipe/pretrained/NAME/,
 with the run's summary beside them, evaluates the shipped agent on 100 episodes (eval.json), and
-writes a small preview GIF of one episode to docs/media/NAME.gif for the README.
+writes a small preview GIF of one episode to docs/media/NAME.gif (shown by the README and
+docs/index.md).
 
     python benchmarks/ship_pretrained.py dqn_mountaincar outputs/benchmarks/dqn_mountaincar/defaults/seed_0
 """

@@ -2,7 +2,7 @@
 target update and the replay draw, as the loop runs them), per config, with and without extra
 overrides, each in its own process, alternating, so that the machine's noise hits both alike.
 
-    python benchmarks/update_cost.py                      # the table in the README ("SAC's update cost")
+    python benchmarks/update_cost.py                      # the table in docs/benchmarks.md ("Update cost")
     python benchmarks/update_cost.py --configs "algo=sac env=pendulum num_seeds=3 ~trainer.compile_options.cpp" \
         --variants "" "+trainer.compile_options.cpp.simdlen=1" --repeats 3
 

@@ -1,4 +1,5 @@
-"""Search hyperparameters: `python src/search.py experiment=mountaincar_dqn_optuna` (see README).
+"""Search hyperparameters: `python src/search.py experiment=mountaincar_dqn_optuna` (see
+docs/guide/scaling.md "Searches: `src/search.py`").
 
 The study lives in `<search.dir>/study.journal` (default `outputs/searches/<search.study_name>`):
 `search.resume=true` continues a killed search (finished trials are kept, interrupted ones run

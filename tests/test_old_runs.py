@@ -85,3 +85,14 @@ def test_plot_and_report_read_old_runs(tmp_path):
         assert proc.returncode == 0, proc.stderr[-2000:]
     assert (run / "training_curves.png").is_file() and (run / "report.png").is_file()
     assert "| 2 |" in (run / "report.md").read_text()  # one row over its two members
+
+
+def test_a_several_seed_run_as_a_whole_is_refused_in_one_line_naming_a_member(tmp_path):
+    import subprocess
+
+    run = _copy("dqn_k2", tmp_path)
+    proc = subprocess.run([sys.executable, str(ROOT / "src" / "evaluate.py"), f"run={run}", "episodes=2"],
+                          cwd=tmp_path, capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 2
+    assert proc.stderr.strip().splitlines() == [f"evaluate: {run} trained 2 members together: evaluate one of them, "
+                                                f"run={run}/seed_0 (seeds 0, 1)"]

@@ -2,7 +2,8 @@
 # weights, then the trainer updates. num_workers=1 steps env.num_envs copies in this process (TorchRL
 # `Collector`); num_workers=N starts N worker processes (TorchRL `MultiSyncCollector`), each with
 # its own env.num_envs copies, so an update sees N x env.num_envs x steps frames.
-# On this 2-core machine worker processes cost more than they save (README "Workers").
+# On this 2-core machine worker processes cost more than they save (docs/benchmarks.md "Workers: A2C
+# LunarLanderContinuous frames per second").
 _target_: rlpipe.collectors.make_collector
 num_workers: 1
 in_process:

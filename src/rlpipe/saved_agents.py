@@ -101,7 +101,11 @@ def load_agent(run: str | None = None, pretrained: str | None = None, checkpoint
     env = make_env(cfg.env, train=True, seed=cfg.seed)
     agent: Agent = make_agent(cfg.algo, env, iterations=1)
     env.close()
-    if len(state.get("member_seeds", [])) > 1:  # a member's slice of its run's checkpoint
+    seeds = state.get("member_seeds", [])
+    if len(seeds) > 1 and not is_member_dir(config_dir):
+        raise AgentLoadError(f"{config_dir} trained {len(seeds)} members together: evaluate one of them, "
+                             f"run={config_dir / f'seed_{seeds[0]}'} (seeds {', '.join(map(str, seeds))})")
+    if len(seeds) > 1:  # a member's slice of its run's checkpoint
         state = member_slice(state, cfg, config_dir, path)
     try:
         if "agent" in state:

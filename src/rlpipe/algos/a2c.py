@@ -1,6 +1,7 @@
 """A2C: a stochastic actor and a state-value critic trained on each fresh batch with TorchRL's
 `A2CLoss`; returns and advantages come from its GAE value estimator (lambda=1: discounted returns
-over the segment, bootstrapped with the critic unless terminal). Configured by `conf/algo/a2c.yaml`."""
+over the segment, bootstrapped with the critic unless terminal). Configured by rlpipe/schema.py's
+`A2CConfig` (every key's default, doc and range)."""
 
 from __future__ import annotations
 

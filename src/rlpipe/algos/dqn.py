@@ -1,6 +1,6 @@
 """DQN: a Q-network, epsilon-greedy collection, TorchRL's `DQNLoss` over a FIFO replay buffer, and
 a hard (or soft) target-network update; with the family's options, each one config key
-(`conf/algo/dqn.yaml`): double DQN, dueling heads, n-step returns, prioritized replay, C51 (TorchRL's
+(rlpipe/schema.py's `DQNConfig`): double DQN, dueling heads, n-step returns, prioritized replay, C51 (TorchRL's
 `DistributionalDQNLoss`) and noisy layers (TorchRL's `NoisyLinear`); all at once is Rainbow."""
 
 from __future__ import annotations

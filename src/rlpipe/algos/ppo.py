@@ -1,7 +1,7 @@
 """PPO: the actor-critic networks A2C uses (rlpipe/policies.py), TorchRL's `ClipPPOLoss`, and
 advantages from TorchRL's `GAE`, computed once per fresh batch (as SB3 and CleanRL do). Each
 iteration trains `num_epochs` passes of shuffled minibatches over that batch. Configured by
-`conf/algo/ppo.yaml`; SB3's PPO defaults unless a tuned config says otherwise.
+rlpipe/schema.py's `PPOConfig`: SB3's PPO defaults unless a tuned config says otherwise.
 """
 
 from __future__ import annotations

@@ -1,6 +1,7 @@
 """SAC: a tanh-Normal actor, two Q-networks with soft-updated targets and a learned entropy
 temperature, trained by TorchRL's `SACLoss` over a FIFO replay buffer after a uniform random
-warm-up. Configured by `conf/algo/sac.yaml` (SB3's SAC defaults unless a tuned config says otherwise).
+warm-up. Configured by rlpipe/schema.py's `SACConfig` (SB3's SAC defaults unless a tuned config says
+otherwise).
 """
 
 from __future__ import annotations
