@@ -17,20 +17,24 @@ from rlpipe.run_outputs import read_metrics
 from rlpipe.torch_envs import TORCH_ENVS
 
 
+@pytest.mark.parametrize("seed", [123, 12345])
 @pytest.mark.parametrize("name", sorted(TORCH_ENVS))
-def test_same_seeds_and_actions_give_gymnasiums_steps_and_resets(name):
-    """10,000 random steps of 4 copies, resets included: identical observations, rewards,
-    terminated and truncated, with each copy seeded as Gymnasium seeds an env."""
-    copies, steps, seed = 4, 10_000, 123
+def test_same_seeds_and_actions_give_gymnasiums_steps_and_resets(name, seed):
+    """1,500 random steps of 8 copies seeded `seed + i`, resets included: identical observations,
+    rewards, terminated, truncated and float64 states; three of Acrobot's 500-step episodes per copy.
+    Acrobot's squares once ran as x * x, not Gymnasium's pow (torch_envs._square): here its float64
+    states parted by an ulp at step 67 (seed 123) and 53 (12345), its float32 observations only at
+    steps 449 and 329, late in an episode. The states catch a difference before Acrobot's chaos grows it."""
+    copies, steps = 8, 1500
     max_steps = gym.spec(name).max_episode_steps
     reference = [gym.make(name) for _ in range(copies)]
     expected_obs = np.stack([e.reset(seed=seed + i)[0] for i, e in enumerate(reference)])
     env = TORCH_ENVS[name](num_envs=copies, max_episode_steps=max_steps)
     td = env.reset(seed=seed)
     assert torch.equal(td["observation"], torch.from_numpy(expected_obs))
-    rng = np.random.default_rng(0)
+    rng = np.random.default_rng(seed)
     episodes = terminations = 0
-    for _ in range(steps):
+    for t in range(steps):
         if env.num_actions is not None:
             actions = rng.integers(env.num_actions, size=copies)
             gym_actions = [int(a) for a in actions]
@@ -41,7 +45,7 @@ def test_same_seeds_and_actions_give_gymnasiums_steps_and_resets(name):
         td, td_next = env.step_and_maybe_reset(td)
         results = [e.step(a) for e, a in zip(reference, gym_actions, strict=True)]
         obs = np.stack([r[0] for r in results])
-        assert torch.equal(td["next", "observation"], torch.from_numpy(obs))
+        assert torch.equal(td["next", "observation"], torch.from_numpy(obs)), f"step {t}"
         # TorchRL keeps rewards in float32, as it does a Gymnasium env's float64 ones
         assert td["next", "reward"].squeeze(-1).tolist() == [float(np.float32(r[1])) for r in results]
         assert td["next", "terminated"].squeeze(-1).tolist() == [r[2] for r in results]
@@ -52,9 +56,26 @@ def test_same_seeds_and_actions_give_gymnasiums_steps_and_resets(name):
                 terminations += r[2]
                 obs[i] = e.reset()[0]  # the copy's next episode, from its own generator
         assert torch.equal(td_next["observation"], torch.from_numpy(obs))
+        states = np.stack([np.asarray(e.unwrapped.state, dtype=np.float64) for e in reference])
+        assert torch.equal(env.state, torch.from_numpy(states)), f"step {t}"  # Acrobot resets to float32 values
         td = td_next
     # Random actions never bring MountainCar's car up nor Acrobot's tip over the bar; a pendulum never ends.
     assert episodes > 19 and (terminations > 0 or name != "CartPole-v1")
+
+
+@pytest.mark.parametrize("vectorized", [True, False], ids=["np.power", "python-pow"])
+def test_acrobots_squares_round_as_gymnasiums(monkeypatch, vectorized):
+    """Gymnasium squares NumPy float64 scalars (`dtheta1**2`): libm's pow, which x * x is not in ~0.09% of
+    arguments. Both ways `_square` takes (np.power with an array exponent; Python's pow where NumPy's power
+    runs in SIMD, as with AVX-512) give the scalar's result."""
+    from rlpipe import torch_envs
+
+    monkeypatch.setattr(torch_envs, "_power_is_libm", lambda: vectorized)
+    x = np.random.default_rng(0).uniform(-40.0, 40.0, (3, 20_000))
+    scalar = np.array([[np.float64(v) ** 2 for v in row] for row in x])
+    assert not np.array_equal(x * x, scalar)  # 57 of these 60,000 differ here (glibc)
+    assert np.array_equal(torch_envs._square(np, x), scalar)
+    assert torch.equal(torch_envs._square(torch, torch.from_numpy(x)), torch.from_numpy(x * x))
 
 
 @pytest.mark.parametrize("name", sorted(TORCH_ENVS))

@@ -10,6 +10,7 @@ from pathlib import Path
 
 from omegaconf import DictConfig, OmegaConf
 
+from rlpipe.collectors import RAY_QUIET_INIT, quiet_ray_driver
 from rlpipe.search import distributions, flat_space, train_trial, write_best_config
 
 
@@ -43,8 +44,8 @@ def run_ray(cfg: DictConfig, directory: Path) -> dict:
     from ray.tune.search.optuna import OptunaSearch
 
     s = cfg.search
-    ray.init(address=s.ray_address, ignore_reinit_error=True, include_dashboard=False,
-             log_to_driver=False)
+    quiet_ray_driver()  # as the Ray collector's driver (rlpipe/collectors.py): trials' output stays in Ray's logs
+    ray.init(address=s.ray_address, ignore_reinit_error=True, include_dashboard=False, **RAY_QUIET_INIT)
     mode = "max" if s.direction == "maximize" else "min"
     space = distributions(flat_space(s.space))
     iterations = int(cfg.trainer.iterations)

@@ -6,7 +6,8 @@ copy. Here a step of every copy is a few array ops. TorchRL ships only `Pendulum
 so these are ours.
 
 Each env reproduces Gymnasium's exactly, and `tests/test_torch_envs.py` checks it step by step:
-- the state is float64 and every update is Gymnasium's expression in Gymnasium's order;
+- the state is float64 and every update is Gymnasium's expression in Gymnasium's order, with its
+  rounding: Acrobot's squares are libm's pow, as NumPy's scalar `x**2` is, not x * x (`_square`);
 - on the CPU the physics runs in NumPy on views of the state tensors: bitwise Gymnasium's (torch's
   float64 `cos` differs from libm's in ~0.2% of arguments), and a step of a few copies costs a
   quarter of the same ops in torch (measured, MountainCar x 4 copies: 26 against 108 us), where
@@ -21,6 +22,7 @@ Env parameters (MountainCar's force and gravity, CartPole's masses...) are const
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 from types import ModuleType
@@ -245,9 +247,40 @@ class PendulumEnv(ClassicControlEnv):
         return xp.stack([newth, newthdot], -1), -costs, xp.zeros_like(th, dtype=xp.bool)
 
 
+@functools.cache
+def _power_is_libm() -> bool:
+    """Whether NumPy's float64 `power` with an array exponent calls libm's `pow` per element, as NumPy's
+    scalar `**` always does: it does on baseline and AVX2 builds, but NumPy may dispatch it to SVML on
+    AVX-512 CPUs, which rounds otherwise. The probe holds 4 values where libm's pow(x, 2) is not x * x."""
+    probe = np.random.default_rng(0).uniform(-30.0, 30.0, 4096)
+    return np.array_equal(np.power(probe, np.full_like(probe, 2.0)), np.array([x**2 for x in probe.tolist()]))
+
+
+@functools.lru_cache(maxsize=8)
+def _twos(shape: tuple[int, ...]) -> np.ndarray:
+    twos = np.full(shape, 2.0)
+    twos.flags.writeable = False
+    return twos
+
+
+def _square(xp: ModuleType, x):
+    """Gymnasium's `x**2` of a NumPy float64 scalar, elementwise: libm's pow(x, 2.0), which is not x * x.
+    It rounds wrong in ~0.09% of arguments (glibc: 174 of 200,000 uniform in [-10, 10]), an ulp of a
+    float64 that Acrobot's chaos grows to a float32 ulp of the observation a few hundred steps later
+    (measured, 8 copies x 5,000 random steps: 81 observations off by 1-2 ulps). An array's `x**2` and
+    `np.power(x, 2.0)` take NumPy's fast path to x * x; an array exponent gets pow per element, cached
+    (measured, Acrobot's dynamics against x * x: 4 copies 567 against 548 us, 1,024 copies 1.94 against
+    1.33 ms). Torch (off the CPU, where the port is not bitwise anyway): x * x."""
+    if xp is not np:
+        return x * x
+    if _power_is_libm():
+        return np.power(x, _twos(x.shape))
+    return np.array([v**2 for v in x.ravel().tolist()]).reshape(x.shape)  # Python's float ** is libm's pow
+
+
 class AcrobotEnv(ClassicControlEnv):
     """Gymnasium's Acrobot-v1 (`gymnasium/envs/classic_control/acrobot.py`, "book" dynamics, RK4 over
-    one 0.2 s step), every expression in Gymnasium's order."""
+    one 0.2 s step), every expression in Gymnasium's order, its squares as libm's pow (`_square`)."""
 
     num_actions, state_size = 3, 4
 
@@ -282,10 +315,10 @@ class AcrobotEnv(ClassicControlEnv):
         d1 = m1 * lc1**2 + m2 * (l1**2 + lc2**2 + 2 * l1 * lc2 * cos2) + I1 + I2
         d2 = m2 * (lc2**2 + l1 * lc2 * cos2) + I2
         phi2 = m2 * lc2 * g * xp.cos(theta1 + theta2 - math.pi / 2.0)
-        phi1 = (-m2 * l1 * lc2 * (dtheta2 * dtheta2) * sin2 - 2 * m2 * l1 * lc2 * dtheta2 * dtheta1 * sin2
+        phi1 = (-m2 * l1 * lc2 * _square(xp, dtheta2) * sin2 - 2 * m2 * l1 * lc2 * dtheta2 * dtheta1 * sin2
                 + (m1 * lc1 + m2 * l1) * g * xp.cos(theta1 - math.pi / 2) + phi2)
-        ddtheta2 = (a + d2 / d1 * phi1 - m2 * l1 * lc2 * (dtheta1 * dtheta1) * sin2 - phi2) / (
-            m2 * lc2**2 + I2 - (d2 * d2) / d1)
+        ddtheta2 = (a + d2 / d1 * phi1 - m2 * l1 * lc2 * _square(xp, dtheta1) * sin2 - phi2) / (
+            m2 * lc2**2 + I2 - _square(xp, d2) / d1)
         ddtheta1 = -(d2 * ddtheta2 + phi1) / d1
         return xp.stack([dtheta1, dtheta2, ddtheta1, ddtheta2, xp.zeros_like(a)], -1)
 
