@@ -269,7 +269,7 @@ def test_a_several_seed_run_leaves_a_complete_run_dir_per_member(tmp_path):
     report = subprocess.run([sys.executable, str(ROOT / "src" / "report.py"), str(run)], cwd=tmp_path,
                             capture_output=True, text=True, timeout=300)
     assert report.returncode == 0, report.stderr
-    assert "| 3 |" in (run / "report.md").read_text() and (run / "report.png").is_file()
+    assert "| 3 |" in (run / "report" / "report.md").read_text() and (run / "report" / "curves.png").is_file()
     plot = subprocess.run([sys.executable, str(ROOT / "src" / "plot.py"), f"run={run}"], cwd=tmp_path,
                           capture_output=True, text=True, timeout=300)
     assert plot.returncode == 0 and (run / "training_curves.png").is_file(), plot.stderr

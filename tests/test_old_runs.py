@@ -83,8 +83,8 @@ def test_plot_and_report_read_old_runs(tmp_path):
         proc = subprocess.run([sys.executable, str(ROOT / "src" / script), *args], cwd=tmp_path, capture_output=True,
                               text=True, timeout=300)
         assert proc.returncode == 0, proc.stderr[-2000:]
-    assert (run / "training_curves.png").is_file() and (run / "report.png").is_file()
-    assert "| 2 |" in (run / "report.md").read_text()  # one row over its two members
+    assert (run / "training_curves.png").is_file() and (run / "report" / "curves.png").is_file()
+    assert "| 2 |" in (run / "report" / "report.md").read_text()  # one row over its two members
 
 
 def test_a_several_seed_run_as_a_whole_is_refused_in_one_line_naming_a_member(tmp_path):

@@ -18,7 +18,8 @@ import pytest
 from conftest import ROOT, SMALL, compose_config
 from rlpipe.errors import TrainingStopped
 from rlpipe.run_outputs import read_metrics
-from rlpipe.search import STUDY_FILE, iqm
+from rlpipe.search import STUDY_FILE
+from rlpipe.statistics import iqm
 from rlpipe.trainer import train
 
 TINY = ["trainer.iterations=60", "trainer.eval_every=20", "trainer.log_every=20", "trainer.checkpoint_every=20",

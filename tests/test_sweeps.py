@@ -46,13 +46,16 @@ def test_report_on_a_sweep_with_known_numbers(tmp_path):
                           text=True, timeout=120)
     assert proc.returncode == 0, proc.stderr
     rows = {line.split("|")[1].strip(): [c.strip() for c in line.split("|")[2:-1]]
-            for line in (tmp_path / "report.md").read_text().splitlines()[2:]}
+            for line in (tmp_path / "report" / "report.md").read_text().split("\n\n")[1].splitlines()[2:]}
     seeds, mean, median, iqm, ci, frames, _ = rows["algo.lr=0.001"]
     assert (seeds, mean, median, iqm, frames) == ("4", "4.0", "2.5", "2.5", "1,000")  # IQM: mean of 2 and 3
-    lo, hi = (float(v) for v in ci.strip("[]").split(","))
-    assert 1.0 <= lo < 4.0 < hi <= 10.0
+    lo, hi = (float(v) for v in ci.strip("[]").split(","))  # the IQM's stratified bootstrap
+    assert 1.0 <= lo < 2.5 < hi <= 10.0
     assert rows["algo.lr=0.0005"][:5] == ["2", "-5.0", "-5.0", "-5.0", "[-5.0, -5.0]"]
-    assert (tmp_path / "report.png").stat().st_size > 10_000
+    assert (tmp_path / "report" / "curves.png").stat().st_size > 10_000
+    assert (tmp_path / "report" / "profile.png").stat().st_size > 10_000
+    # every run of lr=0.001 beats every run of lr=0.0005: P(X > Y) = 1
+    assert "| algo.lr=0.0005 | algo.lr=0.001 | 0.00 |" in (tmp_path / "report" / "report.md").read_text()
 
 
 def test_report_without_runs_is_one_line(tmp_path):

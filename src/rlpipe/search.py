@@ -24,19 +24,14 @@ import optuna
 from omegaconf import DictConfig, OmegaConf
 
 from rlpipe.errors import ConfigError, TrainingInterrupted, TrainingStopped
+from rlpipe.statistics import iqm
 
 STUDY_FILE = "study.journal"
 
 
-def iqm(values: list[float]) -> float:
-    """Interquartile mean (the middle 50%); with fewer than 4 values, the mean."""
-    x = np.sort(np.asarray(values, dtype=float))
-    cut = int(0.25 * len(x))
-    return float(x[cut:len(x) - cut].mean())
-
-
 def aggregate(values: list[float], how: str) -> float:
-    return iqm(values) if how == "iqm" else float(np.mean(values))
+    """A trial's objective from its members' returns: their IQM (rlpipe.statistics) or their mean."""
+    return float(iqm(values)) if how == "iqm" else float(np.mean(values))
 
 
 def flat_space(space) -> dict[str, dict]:
