@@ -46,6 +46,7 @@ nav:
       - "Scaling out: Ray, sweeps, searches": guide/scaling.md
       - "Transfer: init_from": guide/transfer.md
       - "Picking the run's agent": guide/final-policy.md
+      - "Python API: notebooks": guide/python-api.md
   - Benchmarks: benchmarks.md
   - Architecture: architecture.md
   - Tests: tests.md

@@ -9,77 +9,15 @@ writes them (with every episode's seed and return) to eval_<policy>_<checkpoint>
 from __future__ import annotations
 
 import sys
-from pathlib import Path
 
 import hydra
-import torch
 from omegaconf import DictConfig
 
 from rlpipe import quiet_third_party
-from rlpipe.envs import make_env
 from rlpipe.errors import AgentLoadError
-from rlpipe.evaluation import episode_std, random_policy, run_episodes, successes
-from rlpipe.run_outputs import versions, write_json
-from rlpipe.saved_agents import PRETRAINED_DIR, load_agent
-from rlpipe.video import record_episodes
+from rlpipe.evaluate_run import evaluate
 
 quiet_third_party()
-
-
-def portable_path(checkpoint: Path, cfg: DictConfig) -> str:
-    """The checkpoint as the report should name it: relative to its run, or the shipped agent's
-    name; never this machine's absolute path."""
-    base = Path(cfg.run) if cfg.run else PRETRAINED_DIR / cfg.pretrained
-    try:
-        relative = checkpoint.resolve().relative_to(base.resolve())
-    except ValueError:
-        try:  # a member's slice of its run's checkpoint: ../checkpoints/iter_*.pt
-            return str(Path("..") / checkpoint.resolve().relative_to(base.resolve().parent))
-        except ValueError:
-            return str(checkpoint)
-    return f"pretrained={cfg.pretrained}/{relative}" if cfg.pretrained else str(relative)
-
-
-def evaluate(cfg: DictConfig) -> dict:
-    if cfg.policy not in ("trained", "random"):
-        raise AgentLoadError(f"policy={cfg.policy!r}: use trained or random")
-    if int(cfg.episodes) < 1:
-        raise AgentLoadError(f"episodes={cfg.episodes}: must be >= 1")
-    saved = load_agent(cfg.run, cfg.pretrained, cfg.checkpoint)
-    run_cfg, agent = saved.cfg, saved.agent
-    seed = run_cfg.seed + 2 if cfg.seed is None else int(cfg.seed)
-    out = Path(cfg.out) if cfg.out else Path(cfg.run) if cfg.run else Path("outputs/eval") / cfg.pretrained
-
-    env = make_env(run_cfg.env, train=False, seed=seed, num_envs=cfg.episodes,
-                   policy_transforms=agent.env_transforms)
-    torch.manual_seed(seed)  # the random policy's actions
-    policy = agent.policy if cfg.policy == "trained" else random_policy(env)
-    episodes = run_episodes(env, policy, run_cfg.env.max_episode_steps)
-    env.close()
-    returns = episodes["returns"]
-    success = run_cfg.env.get("success")  # absent from configs saved before env.success existed
-    report = {
-        "source": str(cfg.run or f"pretrained={cfg.pretrained}"), "checkpoint": portable_path(saved.checkpoint, cfg),
-        "checkpoint_iteration": saved.iteration, "policy": cfg.policy, "algo": run_cfg.algo.name,
-        "env": run_cfg.env.name, "episodes": int(cfg.episodes), "seed": seed,
-        "episode_seeds": [seed + i for i in range(cfg.episodes)],
-        "mean": returns.mean().item(), "std": episode_std(returns).item(),
-        "min": returns.min().item(), "max": returns.max().item(),
-        "success": None if success is None else str(success),
-        "success_rate": None if success is None else successes(episodes, success).float().mean().item(),
-        "returns": returns.tolist(), "lengths": episodes["lengths"].tolist(), "versions": versions(),
-    }
-    if cfg.video:
-        films = {"trained": agent.policy, "random": None} if cfg.policy == "trained" else {"random": None}
-        report["videos"] = {
-            name: record_episodes(run_cfg.env, actor, out / "videos" / f"{saved.checkpoint.stem}_{name}",
-                                  episodes=cfg.video_episodes, seed=seed, policy_transforms=agent.env_transforms)
-            for name, actor in films.items()
-        }
-    path = out / f"eval_{cfg.policy}_{saved.checkpoint.stem}.json"
-    write_json(path, report)
-    report["path"] = str(path)
-    return report
 
 
 @hydra.main(version_base="1.3", config_path="../conf", config_name="evaluate")

@@ -8,6 +8,7 @@ from __future__ import annotations
 import dataclasses
 import importlib.util
 import math
+from pathlib import Path
 from typing import Any
 
 from omegaconf import DictConfig, OmegaConf
@@ -48,6 +49,13 @@ def saved_config(path) -> DictConfig:
         for key, value in KEYS_ADDED_SINCE.get(name, {}).items():
             OmegaConf.update(defaults, key, value, merge=False)
     return OmegaConf.merge(defaults, cfg)
+
+
+def resumed_config(run_dir) -> DictConfig:
+    """`resume=<run dir>`'s config: the run's own saved one (src/train.py and rlpipe.train)."""
+    if not (Path(run_dir) / "config.yaml").is_file():
+        raise ConfigError(f"resume={run_dir} is not a run directory: it has no config.yaml")
+    return saved_config(Path(run_dir) / "config.yaml")
 
 
 def check_device(name: str) -> None:

@@ -20,6 +20,8 @@ from typing import Any
 
 import torch
 
+from rlpipe.errors import CollectorFailed, ConfigError, TrainingDiverged, TrainingInterrupted
+
 # Then each loss term (`loss_actor`, `loss_qvalue`, ...: rlpipe.update.loss_terms; their sum is `loss`)
 # and the algorithm's own values (`Agent.metrics`, e.g. DQN's epsilon). Runs saved before the terms had
 # `loss` alone; readers take any columns.
@@ -39,6 +41,38 @@ def attach_run_log() -> None:
     for handler in logging.getLogger().handlers:
         if isinstance(handler, logging.FileHandler) and handler not in RUN_LOG.handlers:
             RUN_LOG.addHandler(handler)
+
+
+def rates(summary: dict, unit: str) -> str:
+    """Frames/s, which means something for runs of a few long iterations too (PPO: 61 iterations in
+    7.7 min printed "0 it/s"), then the iteration rate to three figures."""
+    per_s = summary["seed_iterations_per_s"] if unit == "seed-iterations" else summary["iterations_per_s"]
+    return f"{summary['frames_per_s']:,.0f} frames/s, {per_s:.3g} {unit}/s"
+
+
+def result_lines(summary: dict, run_dir: Path) -> list[str]:
+    """A finished run's result as train.log keeps it (src/train.py prints it too; rlpipe.train logs it)."""
+    if "members" not in summary:
+        return [f"final greedy return over {summary['final_eval_episodes']} episodes: "
+                f"{summary['final_return_mean']:.1f} +- {summary['final_return_std']:.1f} "
+                f"({rates(summary, 'iterations')}); run dir: {run_dir}"]
+    seeds = summary["seeds"]  # several seeds: each member's final return, then over members
+    return [f"final greedy return over {summary['final_eval_episodes']} episodes of each of {len(seeds)} members "
+            f"(seeds {seeds[0]}..{seeds[-1]}): " + ", ".join(f"{v:.1f}" for v in summary["members"].values()),
+            f"{len(seeds)} members (seeds {seeds[0]}..{seeds[-1]}): mean {summary['final_return_mean']:.1f}, "
+            f"min {summary['final_return_min']:.1f}, max {summary['final_return_max']:.1f} "
+            f"({rates(summary, 'seed-iterations')}); run dir: {run_dir}"]
+
+
+def failure(err: BaseException) -> tuple[str, int] | None:
+    """(train.log's error line, src/train.py's exit code) of an error a run stops with on purpose;
+    None for any other (a bug: its traceback is the report)."""
+    if isinstance(err, TrainingInterrupted):  # SIGINT / SIGTERM: saved, resumable, not finished
+        return str(err), 128 + err.signum
+    prefixes = [(ConfigError, "config error", 2), (TrainingDiverged, "training diverged", 3),
+                (CollectorFailed, "collector failed", 4),
+                (OSError, "error", 1)]  # e.g. a full disk while saving: the message names the last good checkpoint
+    return next(((f"{prefix}: {err}", code) for kind, prefix, code in prefixes if isinstance(err, kind)), None)
 
 
 def atomic_write(path: Path, write: Callable[[Any], None], mode: str = "wb") -> None:
