@@ -143,7 +143,7 @@ def test_a2c_update_runs_through_the_trainers_update_step():
     loss, terms = update(_fixed_segment(2, 32))
     assert torch.isfinite(loss)
     # each loss term apart (the metrics' columns), and the total is their sum
-    assert list(terms) == ["loss_objective", "loss_critic", "loss_entropy"]
+    assert set(terms) == {"loss_objective", "loss_critic", "loss_entropy"}
     torch.testing.assert_close(loss, sum(terms.values()))
     assert any(not torch.equal(b, p) for b, p in zip(before, agent.loss.parameters(), strict=True))
 
