@@ -1,0 +1,97 @@
+"""Stable-Baselines3 reference learning curves on Gymnasium's v5 MuJoCo tasks (issue 29's table):
+RL Zoo's hyperparameters (hyperparams/sac.yml `mujoco-defaults`: SB3's SAC defaults with
+learning_starts 10,000), one seed, one torch thread, a greedy evaluation of 10 episodes every
+`--eval-every` env steps (episode i seeded seed + 2 + i, as the pipeline's test episodes are), each
+appended as one JSON line to <out>/curve.jsonl as soon as it is measured. A checkpoint (model and
+replay buffer, SB3's own files) every `--checkpoint-every` steps lets `--resume` go on after a stop.
+
+    pip install torch==2.13.0 "stable-baselines3==2.9.2" "gymnasium[mujoco]==1.4.0"
+    python benchmarks/sb3_mujoco.py sac HalfCheetah-v5 --steps 1000000 --out /path/to/sac_halfcheetah_0
+
+SB3's checkpoints are pickles: resume only from files this script wrote on this machine.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import time
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import torch
+
+ZOO = {  # algo -> RL Zoo's MuJoCo kwargs (its hyperparams/<algo>.yml)
+    "sac": dict(learning_starts=10_000),
+}
+
+
+def evaluate(model, env_id: str, seed: int, episodes: int) -> list[float]:
+    returns = []
+    for i in range(episodes):
+        env = gym.make(env_id)
+        obs, _ = env.reset(seed=seed + 2 + i)
+        done, total = False, 0.0
+        while not done:
+            action, _ = model.predict(obs, deterministic=True)
+            obs, reward, terminated, truncated, _ = env.step(action)
+            total, done = total + float(reward), terminated or truncated
+        returns.append(total)
+        env.close()
+    return returns
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("algo", choices=sorted(ZOO))
+    parser.add_argument("env_id")
+    parser.add_argument("--steps", type=int, default=1_000_000)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--eval-every", type=int, default=20_000)
+    parser.add_argument("--eval-episodes", type=int, default=10)
+    parser.add_argument("--checkpoint-every", type=int, default=100_000)
+    parser.add_argument("--out", type=Path, required=True)
+    parser.add_argument("--resume", action="store_true")
+    args = parser.parse_args()
+    torch.set_num_threads(1)
+    import stable_baselines3
+    from stable_baselines3 import SAC
+
+    algo_class = {"sac": SAC}[args.algo]
+    args.out.mkdir(parents=True, exist_ok=True)
+    env = gym.make(args.env_id)
+    ckpt = args.out / "model.zip"
+    if args.resume and ckpt.is_file():
+        model = algo_class.load(ckpt, env=env, device="cpu")
+        model.load_replay_buffer(args.out / "replay_buffer.pkl")
+        done = model.num_timesteps
+        wall = json.loads((args.out / "progress.json").read_text())["wall_s"]
+    else:
+        model = algo_class("MlpPolicy", env, seed=args.seed, device="cpu", verbose=0, **ZOO[args.algo])
+        done, wall = 0, 0.0
+        (args.out / "run.json").write_text(json.dumps({
+            "algo": args.algo, "env": args.env_id, "seed": args.seed, "kwargs": ZOO[args.algo], "steps": args.steps,
+            "stable_baselines3": stable_baselines3.__version__, "torch": torch.__version__,
+            "gymnasium": gym.__version__, "python": platform.python_version()}, indent=2))
+    while done < args.steps:
+        chunk = min(args.eval_every - done % args.eval_every, args.steps - done)
+        start = time.perf_counter()
+        model.learn(chunk, reset_num_timesteps=False)
+        wall += time.perf_counter() - start
+        done = model.num_timesteps
+        returns = evaluate(model, args.env_id, args.seed, args.eval_episodes)
+        with open(args.out / "curve.jsonl", "a") as f:
+            f.write(json.dumps({"steps": done, "mean": float(np.mean(returns)), "std": float(np.std(returns)),
+                                "returns": returns, "train_wall_s": round(wall, 1)}) + "\n")
+        print(f"{done:,} steps: {np.mean(returns):.1f} +- {np.std(returns):.1f} ({wall / 60:.1f} min training)",
+              flush=True)
+        if done % args.checkpoint_every == 0 or done >= args.steps:
+            model.save(ckpt)
+            model.save_replay_buffer(args.out / "replay_buffer.pkl")
+            (args.out / "progress.json").write_text(json.dumps({"steps": done, "wall_s": wall}))
+
+
+if __name__ == "__main__":
+    main()
