@@ -28,10 +28,11 @@ ZOO = {  # algo -> RL Zoo's MuJoCo kwargs (its hyperparams/<algo>.yml)
 }
 
 
-def evaluate(model, env_id: str, seed: int, episodes: int) -> list[float]:
+def evaluate(model, env_id: str, seed: int, episodes: int, env_kwargs: dict | None = None) -> list[float]:
+    """Greedy returns of `episodes` episodes, episode i seeded seed + 2 + i (also sb3_reference.py's)."""
     returns = []
     for i in range(episodes):
-        env = gym.make(env_id)
+        env = gym.make(env_id, **(env_kwargs or {}))
         obs, _ = env.reset(seed=seed + 2 + i)
         done, total = False, 0.0
         while not done:

@@ -12,7 +12,6 @@ from __future__ import annotations
 import argparse
 import time
 
-import gymnasium as gym
 import numpy as np
 import torch
 
@@ -54,16 +53,9 @@ def run(name: str, seed: int) -> None:
     start = time.perf_counter()
     model.learn(frames)
     wall = time.perf_counter() - start
-    returns = []
-    for episode in range(100):
-        eval_env = gym.make(env_id, **(env_kwargs or {}))
-        obs, _ = eval_env.reset(seed=seed + 2 + episode)
-        done, total = False, 0.0
-        while not done:
-            action, _ = model.predict(obs, deterministic=True)
-            obs, reward, terminated, truncated, _ = eval_env.step(action)
-            total, done = total + float(reward), terminated or truncated
-        returns.append(total)
+    from sb3_mujoco import evaluate  # benchmarks/ is on sys.path when a script in it runs
+
+    returns = evaluate(model, env_id, seed, episodes=100, env_kwargs=env_kwargs)
     print(f"| SB3 {algo.upper()} {env_id} | {seed} | {np.mean(returns):.1f} +- {np.std(returns):.1f} | {frames:,} | "
           f"{wall / 60:.1f} |", flush=True)
 
