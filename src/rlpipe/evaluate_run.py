@@ -13,6 +13,7 @@ from rlpipe.errors import AgentLoadError
 from rlpipe.evaluation import episode_std, random_policy, run_episodes, successes
 from rlpipe.run_outputs import versions, write_json
 from rlpipe.saved_agents import PRETRAINED_DIR, load_agent
+from rlpipe.seeding import SEED_OFFSETS
 from rlpipe.video import record_episodes
 
 
@@ -38,7 +39,7 @@ def evaluate(cfg: DictConfig) -> dict:
         raise AgentLoadError(f"episodes={cfg.episodes}: must be >= 1")
     saved = load_agent(cfg.run, cfg.pretrained, cfg.checkpoint)
     run_cfg, agent = saved.cfg, saved.agent
-    seed = run_cfg.seed + 2 if cfg.seed is None else int(cfg.seed)
+    seed = run_cfg.seed + SEED_OFFSETS["test"] if cfg.seed is None else int(cfg.seed)  # the final evaluation's
     out = Path(cfg.out) if cfg.out else Path(cfg.run) if cfg.run else Path("outputs/eval") / cfg.pretrained
 
     env = make_env(run_cfg.env, train=False, seed=seed, num_envs=cfg.episodes,
