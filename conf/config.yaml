@@ -1,5 +1,5 @@
 # Entry config of src/train.py. Groups mirror src/rlpipe: algo/ -> rlpipe/algos/<name>.py,
-# env/ -> rlpipe/envs.py, collector/ -> a TorchRL collector, logger/ -> rlpipe/run_outputs.py.
+# env/ -> rlpipe/envs.py, collector/ -> a TorchRL collector, logger/ -> rlpipe/trackers.py.
 defaults:
   - config_schema      # rlpipe/schema.py: every key's type, default, doc and range
   - algo: dqn

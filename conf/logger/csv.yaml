@@ -1,2 +1,4 @@
-# metrics.csv is always written; backend: a TorchRL logger to mirror it to (null: none).
-backend: null
+# metrics.csv alone (every run writes it; rlpipe/schema.py's LoggerConfig holds the defaults).
+defaults:
+  - logger_schema
+  - _self_

@@ -1,4 +1,9 @@
-# metrics.csv plus TensorBoard event files under <run dir>/tensorboard/.
+# metrics.csv plus TensorBoard event files under <member dir>/tensorboard/.
+defaults:
+  - logger_schema
+  - _self_
+
+name: tensorboard
 backend:
   _target_: torchrl.record.loggers.TensorboardLogger
   exp_name: tensorboard

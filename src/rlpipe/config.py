@@ -14,7 +14,17 @@ from typing import Any
 from omegaconf import DictConfig, OmegaConf
 
 from rlpipe.errors import ConfigError
-from rlpipe.schema import ALGO_SCHEMAS, Checked, Config, EnvConfig, TrainerConfig, need, nested_default, one_of
+from rlpipe.schema import (
+    ALGO_SCHEMAS,
+    Checked,
+    Config,
+    EnvConfig,
+    LoggerConfig,
+    TrainerConfig,
+    need,
+    nested_default,
+    one_of,
+)
 
 # Runs saved by older builds lack the keys added to the schema since; saved_config() fills each with
 # its schema default, which for most keys is what the code did before the key existed (algo.n_steps=1,
@@ -162,14 +172,16 @@ def check_config(cfg: DictConfig) -> None:
     if name not in ALGO_SCHEMAS:
         need(False, "algo.name", name, one_of(*ALGO_SCHEMAS).allowed)
     algo = ALGO_SCHEMAS[name]
-    for key, schema in (("", Config), ("env.", EnvConfig), ("algo.", algo)):  # Config's recurses into trainer.*
+    for key, schema in (("", Config), ("env.", EnvConfig), ("algo.", algo),  # Config's recurses into trainer.*
+                        ("logger.", LoggerConfig)):
         typo = unknown_key(tree if not key else tree.get(key[:-1], {}), schema, key)
         if typo is not None:
             raise ConfigError(f"{typo} is not a setting of this config (a misspelled or unused key?)")
     bad = _non_finite(tree)
     if bad is not None:  # no setting here is meant to be NaN or infinite; caught before iteration 1
         raise ConfigError(f"{bad[0]}={bad[1]} is not a finite number")
-    root = instance(Config, tree, algo=instance(algo, tree["algo"]), env=instance(EnvConfig, tree["env"]))
+    root = instance(Config, tree, algo=instance(algo, tree["algo"]), env=instance(EnvConfig, tree["env"]),
+                    logger=instance(LoggerConfig, tree.get("logger", {})))
     root.check(root)
     check_device(root.device)
     compile_options(root.trainer.compile_options)

@@ -125,7 +125,8 @@ def checkpoint(run: Run) -> None:
              "member_seeds": run.seeds, "rng": rng_state(), "candidates": [m.candidates for m in run.members],
              "last_eval": [run.eval_mean.tolist(), run.eval_std.tolist()],
              "random_return": run.random_return, "wall_time_s": time.perf_counter() - run.start,
-             "envs": env_state.collector_snapshot(run.collector, run.eval_env)}  # None: not restorable
+             "envs": env_state.collector_snapshot(run.collector, run.eval_env),  # None: not restorable
+             "trackers": [m.logger.state_dict() if m.logger is not None else None for m in run.members]}
     try:
         save_checkpoint(run.ckpt_dir / f"iter_{run.iteration:08d}.pt", state)
     # Full disk, lost permissions: the previous checkpoints are untouched. torch's zip writer

@@ -105,7 +105,7 @@ def versions() -> dict[str, str]:
 
 
 class MetricsLog:
-    """One CSV row per logged iteration (always), mirrored to a TorchRL logger when configured.
+    """One CSV row per logged iteration (always), mirrored to a tracker (a TorchRL Logger) when configured.
 
     TorchRL's own `CSVLogger` writes one file per scalar; a single table is easier to read and plot.
     """
@@ -134,15 +134,13 @@ class MetricsLog:
     def log(self, row: dict[str, float]) -> None:
         self._writer.writerow({k: ("" if v is None else v) for k, v in row.items()})
         self._file.flush()
-        if self.logger is not None:
-            for key, value in row.items():
-                if key not in ("iteration", "frames") and value is not None:
-                    self.logger.log_scalar(key, value, step=int(row["frames"]))
+        if self.logger is not None:  # one call a row: W&B and MLflow take it as one history row / batch
+            self.logger.log_metrics({key: value for key, value in row.items()
+                                     if key not in ("iteration", "frames") and value is not None},
+                                    step=int(row["frames"]))
 
-    def close(self) -> None:
+    def close(self) -> None:  # the tracker stays open for the final returns (rlpipe/trackers.py closes it)
         self._file.close()
-        if self.logger is not None:  # TorchRL's Logger flushes and closes its experiment (event files)
-            self.logger.close()
 
 
 def read_metrics(path: Path) -> list[dict[str, float | None]]:

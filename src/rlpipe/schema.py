@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import importlib
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
@@ -383,6 +384,26 @@ class PrunerConfig:
 
 
 @dataclass
+class LoggerConfig(Checked):  # rlpipe/trackers.py; conf/logger/<name>.yaml
+    name: str = "csv"
+    # a TorchRL Logger to mirror metrics.csv to, one per member (null: metrics.csv alone); its
+    # per-member keys (exp_name, log_dir; group, id where declared null) are filled (rlpipe/trackers.py)
+    backend: Any = None
+    requires: str | None = None  # the module the backend imports: a missing one is one line naming the extra
+    # members beyond this many get no tracker run (one line says so); their metrics.csv is complete.
+    # A tracker's UI slows with hundreds of runs, and W&B's free tier limits them.
+    max_member_runs: int = setting(16, count(1))
+
+    def rules(self, root: Any, prefix: str) -> None:
+        if self.requires:
+            try:
+                importlib.import_module(self.requires)
+            except ImportError:
+                raise ConfigError(f"logger={self.name} needs {self.requires}, which is not installed: "
+                                  f"pip install 'rlpipe[track]'") from None
+
+
+@dataclass
 class SearchConfig:
     """src/search.py's settings (rlpipe/search.py checks them)."""
 
@@ -428,3 +449,4 @@ def register() -> None:
     for name, node in ALGO_SCHEMAS.items():  # algo/<name>_schema, named first in conf/algo/<name>.yaml
         cs.store(group="algo", name=f"{name}_schema", node=node)
     cs.store(group="env", name="env_schema", node=EnvConfig)
+    cs.store(group="logger", name="logger_schema", node=LoggerConfig)

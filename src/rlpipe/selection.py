@@ -128,6 +128,9 @@ def write_summaries(run: Run, train_time: float, returns_of: dict[str, list | No
         if k_members > 1:
             summary["run_members"] = k_members  # trained with the others in one process: the wall time is shared
         write_json(m.dir / "summary.json", summary)
+        if m.logger is not None:  # the final returns, at the step of the last metrics row
+            m.logger.log_metrics({key: v for key, v in summary.items() if isinstance(v, float) and (
+                key.startswith("final_return_") or key.endswith("_policy_return"))}, step=run.frames // k_members)
         plot_curve(m.dir / "metrics.csv", m.dir / "training_curve.png", title=f"Training Progress ({cfg.env.name})",
                    ylim=cfg.env.get("plot_ylim"), baseline=run.random_return[k])
         summaries.append(summary)

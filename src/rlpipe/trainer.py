@@ -30,7 +30,7 @@ from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf
 from tqdm import tqdm
 
-from rlpipe import observation_stats, run_directory
+from rlpipe import observation_stats, run_directory, trackers
 from rlpipe.agent import Agent
 from rlpipe.algos import make_agent
 from rlpipe.config import check_config, compile_options
@@ -39,7 +39,7 @@ from rlpipe.errors import CollectorFailed, ConfigError, TrainingDiverged, Traini
 from rlpipe.evaluation import episode_returns, episode_std, random_policy
 from rlpipe.members import member_state_dict, workers_to_member_major
 from rlpipe.run_directory import last_checkpoint
-from rlpipe.run_outputs import RUN_LOG, MetricsLog
+from rlpipe.run_outputs import RUN_LOG, MetricsLog, versions
 from rlpipe.seeding import SEED_OFFSETS, purpose_seeds, seed_everything, seeds_of
 from rlpipe.selection import finish
 from rlpipe.transfer import start_from
@@ -183,13 +183,21 @@ def train(cfg: DictConfig, run_dir: Path, resume: bool = False, member_seeds: li
     `cfg.seed`, and member k takes its own part of every draw. `on_evaluate(iteration, members'
     mean returns)` follows every periodic evaluation; returning true stops the run (`TrainingStopped`)."""
     run = setup(cfg, run_dir, resume, member_seeds, on_evaluate)
-    loop(run)  # stopped at the first evaluation already: one iteration, and the loop's clean exit
-    if run.stopped_by == "on_evaluate":
-        raise TrainingStopped(f"stopped by on_evaluate at iteration {run.iteration} ({run.frames} frames)", run.frames)
-    if run.stopped_by is not None and run.iteration < run.t.iterations:
-        raise TrainingInterrupted(f"{run.stopped_by} at iteration {run.iteration}: checkpoint saved; resume with\n"
-                                  f"  python src/train.py resume={run_dir}", int(signal.Signals[run.stopped_by]))
-    return finish(run)
+    failed = True
+    try:
+        loop(run)  # stopped at the first evaluation already: one iteration, and the loop's clean exit
+        if run.stopped_by == "on_evaluate":
+            raise TrainingStopped(f"stopped by on_evaluate at iteration {run.iteration} ({run.frames} frames)",
+                                  run.frames)
+        if run.stopped_by is not None and run.iteration < run.t.iterations:
+            raise TrainingInterrupted(f"{run.stopped_by} at iteration {run.iteration}: checkpoint saved; resume "
+                                      f"with\n  python src/train.py resume={run_dir}",
+                                      int(signal.Signals[run.stopped_by]))
+        summary = finish(run)
+        failed = False
+        return summary
+    finally:  # a tracker run ends, marked failed where it did (a resume logs on into it)
+        trackers.close([m.logger for m in run.members], failed)
 
 
 def setup(cfg: DictConfig, run_dir: Path, resume: bool, member_seeds: list[int] | None,
@@ -227,8 +235,11 @@ def setup(cfg: DictConfig, run_dir: Path, resume: bool, member_seeds: list[int] 
                  f"{per_member} frames per member, device {device}, in {run_dir}")
     # Resumed: rows logged after the checkpoint are dropped, as those iterations run again.
     columns = [*loss_terms(agent.loss), *agent.metrics()]
-    for m in members:
-        m.logger = instantiate(cfg.logger.backend, log_dir=str(m.dir)) if cfg.logger.backend else None
+    loggers = trackers.open_trackers(cfg.logger, run_dir, seeds, [m.dir for m in members],
+                                     {**OmegaConf.to_container(cfg, resolve=True), "versions": versions()},
+                                     resumed.get("trackers") if resumed is not None else None)
+    for m, logger in zip(members, loggers, strict=True):
+        m.logger = logger
         m.metrics = MetricsLog(m.dir / "metrics.csv", m.logger, extra_columns=columns,
                                keep_until_iteration=resumed["iteration"] if resumed is not None else None)
 
@@ -349,9 +360,11 @@ def loop(run: Run) -> None:
                 bar.set_postfix(progress_fields(run, extra))
             if t.video_every and run.iteration % t.video_every == 0:  # only this env renders (rendering is slow)
                 m = run.members[0]
-                record_episodes(run.cfg.env, run.solo_policy(0), m.dir / "videos" / f"iter_{run.iteration:08d}",
-                                episodes=1, seed=m.seed + SEED_OFFSETS["video"],
-                                policy_transforms=observation_stats.member_transforms(agent, 0))
+                video = record_episodes(run.cfg.env, run.solo_policy(0),
+                                        m.dir / "videos" / f"iter_{run.iteration:08d}", episodes=1,
+                                        seed=m.seed + SEED_OFFSETS["video"],
+                                        policy_transforms=observation_stats.member_transforms(agent, 0))
+                trackers.log_video(m.logger, video["path"], run.frames // len(run.members))
             if run.iteration % t.checkpoint_every == 0 and run.iteration < t.iterations:
                 run.checkpoint()
             if stop.signal is not None:
