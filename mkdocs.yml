@@ -40,6 +40,8 @@ nav:
       - Running and config: guide/running.md
       - What a run leaves behind: guide/outputs.md
       - Evaluate, watch, ship: guide/evaluate.md
+      - "Share: a Hugging Face model folder": guide/sharing.md
+      - "Trackers: W&B and MLflow": guide/tracking.md
       - Resume and crashes: guide/resume.md
       - Many seeds in one process: guide/seeds.md
       - Environments and device: guide/envs.md

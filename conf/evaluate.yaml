@@ -7,7 +7,7 @@ defaults:
   - override hydra/job_logging: disabled
   - override hydra/hydra_logging: disabled
 
-run: null           # a run directory, finished or still running
+run: null           # a run directory, finished or still running, or a model folder (src/package.py)
 pretrained: null    # or a shipped agent (src/rlpipe/pretrained/): dqn_mountaincar, a2c_lunarlander_continuous, a2c_cartpole
 checkpoint: latest  # latest: newest checkpoints/iter_*.pt | best: best_policy.pt | validated: validated_policy.pt | a checkpoint file
                     # (latest of a member, run=<run>/seed_<s>: its slice of the run's ../checkpoints/iter_*.pt)

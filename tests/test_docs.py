@@ -23,7 +23,7 @@ DOCS = [ROOT / "README.md", *sorted((ROOT / "docs").rglob("*.md"))]
 FENCE = re.compile(r"^```[^\n]*\n(.*?)^```", re.DOTALL | re.MULTILINE)
 SCRIPT = re.compile(r"\bpython3? src/(\w+)\.py\b")
 # Which config each entry point composes (its @hydra.main); report.py takes a directory instead.
-CONFIG_OF = {"train": "config", "search": "config", "evaluate": "evaluate", "plot": "plot"}
+CONFIG_OF = {"train": "config", "search": "config", "evaluate": "evaluate", "plot": "plot", "package": "package"}
 CITATION = re.compile(r"tests/(test_\w+)\.py::(test_\w+)")
 CLAIM = re.compile(r"\b(bitwise|exact|exactly)\b", re.IGNORECASE)
 SENTENCE_END = re.compile(r"(?<!e\.g\.)(?<!i\.e\.)(?<=[.!?])\s+(?=[A-Z`(*\[])")

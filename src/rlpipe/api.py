@@ -169,8 +169,9 @@ def evaluate(*, run: str | Path | None = None, pretrained: str | None = None, ch
 
 def load_agent(*, run: str | Path | None = None, pretrained: str | None = None,
                checkpoint: str | Path = "latest") -> TrainedAgent:
-    """A run's agent (`run=`, at `checkpoint=` latest, best, validated or a file) or a shipped one
-    (`pretrained=<name>`), acting in a plain Gymnasium loop as it acts in the pipeline's evaluation."""
+    """A run's agent (`run=`, at `checkpoint=` latest, best, validated or a file), a model folder's
+    (`run=<folder>`, written by src/package.py) or a shipped one (`pretrained=<name>`), acting in a
+    plain Gymnasium loop as it acts in the pipeline's evaluation."""
     from rlpipe.saved_agents import load_agent as load_saved
 
     return TrainedAgent(load_saved(None if run is None else str(run), pretrained, str(checkpoint)))

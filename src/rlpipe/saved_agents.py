@@ -1,7 +1,9 @@
-"""Loading trained agents back: from a run directory (its saved config and a checkpoint) or from a
-shipped pretrained agent. Every way this can fail is one `AgentLoadError` line, never a traceback.
+"""Loading trained agents back: from a run directory (its saved config and a checkpoint), a model
+folder (its config and model.safetensors, written by src/package.py) or a shipped pretrained agent.
+Every way this can fail is one `AgentLoadError` line, never a traceback.
 
-Checkpoints are read with `torch.load(weights_only=True)`: a crafted pickle cannot run code.
+Checkpoints are read with `torch.load(weights_only=True)`, model files with safetensors: a crafted
+pickle cannot run code.
 """
 
 from __future__ import annotations
@@ -19,8 +21,10 @@ from rlpipe.envs import make_env
 from rlpipe.errors import AgentLoadError
 from rlpipe.members import member_state_dict
 from rlpipe.run_directory import last_checkpoint, read_checkpoint
+from rlpipe.run_outputs import atomic_write
 
 PRETRAINED_DIR = Path(__file__).resolve().parent / "pretrained"
+MODEL_FILE = "model.safetensors"  # a model folder's weights (rlpipe/sharing.py writes them)
 
 
 @dataclass
@@ -57,6 +61,8 @@ def resolve(run: str | None, pretrained: str | None, checkpoint: str) -> tuple[P
         latest = last_checkpoint(run_dir / "checkpoints")
         if latest is None and is_member_dir(run_dir):  # its slice of the run's shared checkpoint
             latest = last_checkpoint(run_dir.parent / "checkpoints")
+        if latest is None and (run_dir / MODEL_FILE).is_file():  # a model folder: its one agent
+            latest = run_dir / MODEL_FILE
         if latest is None:
             raise AgentLoadError(f"{run_dir} has no checkpoint yet (checkpoints/iter_*.pt)")
         return run_dir, latest
@@ -94,7 +100,7 @@ def initial_weights(source: str, algo: str) -> dict:
 def load_agent(run: str | None = None, pretrained: str | None = None, checkpoint: str = "latest") -> SavedAgent:
     config_dir, path = resolve(run, pretrained, checkpoint)
     cfg = saved_config(config_dir / "config.yaml")
-    state = read_checkpoint(path)
+    state = read_model_file(path) if path.suffix == ".safetensors" else read_checkpoint(path)
     if (state["algo"], state["env"]) != (cfg.algo.name, cfg.env.name):
         raise AgentLoadError(f"{path} holds an algo={state['algo']} agent for {state['env']}, but {config_dir} "
                              f"trains algo={cfg.algo.name} on {cfg.env.name}")
@@ -119,6 +125,45 @@ def load_agent(run: str | None = None, pretrained: str | None = None, checkpoint
     if stats is not None:  # the policy reads its observations normalised as in training
         observation_stats.attach(agent, stats)
     return SavedAgent(cfg, agent, path, state.get("iteration"))
+
+
+def write_model_file(path: Path, saved: SavedAgent) -> None:
+    """A model folder's model.safetensors: the policy's tensors keyed "policy.<name>", the observation
+    statistics its policy reads through (if any) "observation_stats.<loc|scale>", and algo, env and
+    iteration as the file's metadata (strings: all safetensors metadata can hold)."""
+    from safetensors.torch import save
+
+    # Copies: safetensors refuses tensors that share memory, and writes CPU tensors.
+    tensors = {f"policy.{key}": value.detach().cpu().clone().contiguous()
+               for key, value in saved.agent.policy.state_dict().items()}
+    for key, value in (observation_stats.member_stats(saved.agent, 0) or {}).items():
+        tensors[f"observation_stats.{key}"] = value.cpu().contiguous()
+    meta = {"library": "rlpipe", "format": "pt", "algo": saved.cfg.algo.name, "env": saved.cfg.env.name,
+            "iteration": "" if saved.iteration is None else str(saved.iteration)}
+    atomic_write(path, lambda f: f.write(save(tensors, metadata=meta)))
+
+
+def read_model_file(path: Path) -> dict:
+    """model.safetensors (`write_model_file`) as `read_checkpoint` gives a saved policy: {"policy",
+    "observation_stats" (None without), "algo", "env", "iteration"}."""
+    from safetensors import SafetensorError, safe_open
+    from safetensors.torch import load_file
+
+    try:
+        with safe_open(str(path), "pt") as f:
+            meta = f.metadata() or {}
+        tensors = load_file(path)
+    except (SafetensorError, OSError) as err:
+        raise AgentLoadError(f"{path} is truncated or corrupted ({str(err).splitlines()[0]})") from None
+    if meta.get("library") != "rlpipe" or not {"algo", "env"} <= meta.keys():
+        raise AgentLoadError(f"{path} is a safetensors file but not an rlpipe model (no rlpipe metadata)")
+
+    def part(prefix: str) -> dict:
+        return {key[len(prefix):]: value for key, value in tensors.items() if key.startswith(prefix)}
+
+    return {"policy": part("policy."), "observation_stats": part("observation_stats.") or None,
+            "algo": meta["algo"], "env": meta["env"], "iteration": int(meta["iteration"]) if meta.get("iteration")
+            else None}
 
 
 def member_slice(state: dict, cfg: DictConfig, member_dir: Path, path: Path) -> dict:
