@@ -125,8 +125,12 @@ def test_wandb_offline_run_holds_each_members_config_and_history_and_resume_keep
         summary = json.loads((member / "summary.json").read_text())
         assert [r["final_return_mean"] for r in rows if "final_return_mean" in r][-1] == \
             pytest.approx(summary["final_return_mean"])
-        videos = [r["video"] for r in first["history"] if "video" in r]
-        assert [v["_type"] for v in videos] == (["video-file"] if seed == 0 else [])  # member 0 is filmed
+        # W&B's history holds a media entry as nested keys (video/_type, video/path, ...); the file is
+        # copied into the run folder's files/media/.
+        videos = [r["video/_type"] for r in first["history"] if "video/_type" in r]
+        assert videos == (["video-file"] if seed == 0 else [])  # member 0 is filmed
+        first_folder = sorted(member.glob("wandb/offline-run-*"))[0]
+        assert len(list(first_folder.glob("files/media/videos/*.mp4"))) == (1 if seed == 0 else 0)
     assert len(ids) == 2  # a run per member
 
 
