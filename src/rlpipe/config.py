@@ -186,3 +186,7 @@ def check_config(cfg: DictConfig) -> None:
     check_device(root.device)
     compile_options(root.trainer.compile_options)
     check_collector(root.collector)
+    if root.collector.get("_target_") == "rlpipe.rollout.Rollout":
+        from rlpipe import rollout
+
+        rollout.check(tree)
