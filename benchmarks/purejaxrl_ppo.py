@@ -212,11 +212,9 @@ def main() -> None:
     out = jax.block_until_ready(jax.jit(jax.vmap(train))(rngs))
     wall = time.perf_counter() - start
 
-    # PureJaxRL's own measure: the mean return of the episodes finished in the last update.
-    info = out["metrics"]
-    last = np.asarray(info["returned_episode_returns"][:, -1])  # [K, steps, envs]
-    finished = np.asarray(info["returned_episode"][:, -1])
-    training = [float(r[f].mean()) if f.any() else float("nan") for r, f in zip(last, finished, strict=True)]
+    # PureJaxRL's own measure: the return of each env copy's most recently finished episode (LogWrapper's
+    # returned_episode_returns) at the last step, averaged over the copies.
+    training = np.asarray(out["metrics"]["returned_episode_returns"][:, -1, -1]).mean(-1).tolist()  # [K]
     greedy = greedy_returns(out["params"], env, env_params, args.seed + 10_000, args.eval_episodes)
     print(json.dumps({
         "side": "purejaxrl", "seeds": args.seeds, "total_timesteps": args.total_timesteps, "wall_s": round(wall, 2),

@@ -3,12 +3,13 @@ a plain loop over one step function (the policy, the env's dynamics, the time li
 auto-reset), compiled with the policy when `compile` is set.
 
 Why not TorchRL's `Collector` here: each of its steps goes through `EnvBase.step_and_maybe_reset`,
-the transforms' step and reset processing and a TensorDict per call. Profiled on PPO CartPole at
-PureJaxRL's config with 16 members (benchmarks/onpolicy_seeds.py, docs/benchmarks.md), the
-collector took 1.33 s of a 2.17 s iteration (128 steps: ~10 ms a step), its env step and reset
-alone 0.74 s. The envs here are a few array ops per step, so the step is written as one function
-of tensors, and the batch is assembled once per iteration in the layout the collector gives
-([copies, time], the same keys), so the loss, GAE and the trainer see no difference.
+the transforms' step and reset processing, the policy's TensorDict call and a TensorDict per step.
+Measured on PPO CartPole at PureJaxRL's config with 16 members x 4 copies, one core
+(`benchmarks/onpolicy_seeds.py --profile 16`, docs/benchmarks.md): the collector took 727 ms of a
+1,341 ms iteration (128 steps: 5.7 ms a step); this loop, compiled, 198 ms of 669 ms. The envs are a
+few array ops per step, so the step is one function of tensors, and the batch is assembled once
+per iteration in the collector's layout ([copies, time], the same keys): the loss, GAE and the
+trainer see no difference.
 
 What stays the same as the collector's path:
 - each copy's reset states come from its own Gymnasium-seeded Generator in the same order: the
