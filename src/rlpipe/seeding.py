@@ -1,9 +1,10 @@
 """Seeds: which stream each purpose draws from, and the RNG state a checkpoint carries.
 
 Member k of a run has its own seed s (`cfg.seed + k`, or the list a caller gives). Every env a run
-builds is seeded from s plus the offset of its purpose, so that no two purposes ever replay the same
-episodes: training copies are seeded s, s + 1, ... as Gymnasium's vector envs seed them, and worker w's
-copies start at s + w * env.num_envs.
+builds is seeded from s plus the offset of its purpose. The ranges overlap (eval s+1.., test s+2..,
+validation s+4..; member k+1's copies start inside member k's): docs/guide/outputs.md says so, and
+disjoint ranges would change every reported number. Training copies are seeded s, s + 1, ... as
+Gymnasium's vector envs seed them, and worker w's copies start at s + w * env.num_envs.
 """
 
 from __future__ import annotations
@@ -19,7 +20,7 @@ SEED_OFFSETS = {
     "eval": 1,  # the periodic greedy evaluations
     "test": 2,  # the final evaluation the summary reports, and evaluate.py's default episodes
     "video": 3,  # trainer.video_every's filmed episodes
-    "validation": 4,  # trainer.final_policy=validated's episodes, chosen on: never the test episodes
+    "validation": 4,  # trainer.final_policy=validated's episodes, chosen on (seeds 4.. overlap the test seeds)
 }
 
 

@@ -72,7 +72,7 @@ def finish(run: Run) -> dict:
         env.close()
         return r
 
-    def final_returns() -> list[dict[str, float]]:  # the test episodes, never chosen on
+    def final_returns() -> list[dict[str, float]]:  # the test episodes (their seeds overlap validation's: seeding.py)
         return [{"mean": x.mean().item(), "std": episode_std(x).item(), "min": x.min().item(), "max": x.max().item()}
                 for x in returns("test", t.final_eval_episodes)]
 
