@@ -11,10 +11,13 @@ The timed region is the same work on both sides:
 - no evaluation inside it beyond the project's setup evaluation of the untrained members (one
   episode each, batched; its time is printed as `setup_eval_s`), then the same greedy evaluation of
   every member afterwards: `--eval-episodes` fresh episodes each, argmax actions, solved at 500;
-- pairs alternate which side runs first; the table gives the median of the pairs.
+- pairs alternate which side runs first; the table gives the median of the pairs. With
+  `--parallel`, the two sides of a pair run at the same time, one on each core (each the other's
+  busy neighbour), and swap cores from pair to pair.
 
     pip install -e ".[dev]"   # and, in the same or another venv:  pip install -e ".[purejaxrl]"
     python benchmarks/onpolicy_seeds.py --seeds 1 16 64 --pairs 3 --jax-python /path/to/jax/venv/bin/python
+    python benchmarks/onpolicy_seeds.py --seeds 64 --parallel --jax-python ...   # both sides at once, cores 0 and 1
     python benchmarks/onpolicy_seeds.py --a2c 1 8          # A2C LunarLanderContinuous frames/s
     python benchmarks/onpolicy_seeds.py --profile 16 --also collector=sync   # ms per iteration by section
 
@@ -133,10 +136,19 @@ def profile(k: int, seed: int, overrides: list[str], iterations: int, warmup: in
 
 
 def child(command: list[str], core: int, env: dict) -> dict:
-    proc = subprocess.run(["taskset", "-c", str(core), *command], env=env, capture_output=True, text=True)
+    return wait(start(command, core, env), command)
+
+
+def start(command: list[str], core: int, env: dict) -> subprocess.Popen:
+    return subprocess.Popen(["taskset", "-c", str(core), *command], env=env, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+
+
+def wait(proc: subprocess.Popen, command: list[str]) -> dict:
+    out, err = proc.communicate()
     if proc.returncode != 0:
-        raise SystemExit(f"{' '.join(command)} failed ({proc.returncode}):\n{proc.stderr[-3000:]}")
-    return json.loads(proc.stdout.strip().splitlines()[-1])
+        raise SystemExit(f"{' '.join(command)} failed ({proc.returncode}):\n{err[-3000:]}")
+    return json.loads(out.strip().splitlines()[-1])
 
 
 def one_thread_env() -> dict:
@@ -154,6 +166,7 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--eval-episodes", type=int, default=10)
     parser.add_argument("--core", type=int, default=1)
+    parser.add_argument("--parallel", action="store_true", help="a pair's two sides at once, on cores 0 and 1")
     parser.add_argument("--jax-python", default=None, help="the interpreter with jax, optax and gymnax (none: skip)")
     parser.add_argument("--also", nargs="*", default=[], help="overrides added to this project's runs")
     parser.add_argument("--out", type=Path, default=None)
@@ -189,16 +202,20 @@ def main() -> None:
 
     for k in args.seeds:
         walls = {"rlpipe": [], "purejaxrl": []}
+        commands = {"rlpipe": [*me, "--one", "ppo", str(k), *common]}
+        if args.jax_python:
+            commands["purejaxrl"] = [args.jax_python, str(ROOT / "benchmarks" / "purejaxrl_ppo.py"), "--seeds", str(k),
+                                     "--seed", str(args.seed), "--eval-episodes", str(args.eval_episodes)]
         for pair in range(args.pairs):
-            sides = ["rlpipe", "purejaxrl"] if args.jax_python else ["rlpipe"]
-            for side in sides if pair % 2 == 0 else sides[::-1]:
-                if side == "rlpipe":
-                    result = child([*me, "--one", "ppo", str(k), *common], args.core, one_thread_env())
-                else:
-                    result = child([args.jax_python, str(ROOT / "benchmarks" / "purejaxrl_ppo.py"), "--seeds", str(k),
-                                    "--seed", str(args.seed), "--eval-episodes", str(args.eval_episodes)],
-                                   args.core, one_thread_env())
-                result["pair"] = pair
+            sides = list(commands) if pair % 2 == 0 else list(commands)[::-1]
+            if args.parallel:  # the first side on core 0, the other on core 1, at once
+                procs = {side: start(commands[side], core, one_thread_env()) for core, side in enumerate(sides)}
+                results = {side: dict(wait(proc, commands[side]), core=sides.index(side))
+                           for side, proc in procs.items()}
+            else:
+                results = {side: child(commands[side], args.core, one_thread_env()) for side in sides}
+            for side in sides:
+                result = dict(results[side], pair=pair)
                 walls[side].append(result["wall_s"])
                 record(result)
         medians = {side: statistics.median(w) for side, w in walls.items() if w}

@@ -49,6 +49,8 @@ def measure(overrides: list[str], warmup: int, steps: int) -> float:
             agent.replay_buffer.extend(batch)
         if run.frames > run.warmup_frames:
             break
+    if run.advantage is not None:  # PPO: GAE once per batch, as the trainer does
+        batch = run.advantage(batch)
 
     def updates(n: int) -> None:  # n gradient steps, iteration after iteration (PPO: its epochs' minibatches)
         while n > 0:

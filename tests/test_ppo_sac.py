@@ -41,9 +41,16 @@ def test_ppo_epochs_shuffle_each_members_own_frames_into_every_minibatch():
                          "algo.batch_size=4", "algo.num_epochs=3"], seeds=[0, 1])
     env = make_env(cfg.env, train=True, seed=[0, 1])
     batch = env.rollout(steps, agent.collect_policy, break_when_any_done=False)  # [K * copies, T], member-major
-    batch["frame"] = torch.arange(batch.numel()).reshape(batch.shape)
+    with torch.no_grad():
+        batch = agent.advantage(batch)
+    # Each frame's index in its first observation entry (minibatches carry only what the loss reads).
+    batch["observation"][..., 0] = torch.arange(batch.numel(), dtype=torch.float32).reshape(batch.shape)
     per_member = copies * steps
     minibatches = list(agent.minibatches(batch))
+    assert set(minibatches[0].keys(True, True)) == {"observation", "action", "action_log_prob", "advantage",
+                                                    "value_target", "state_value"}
+    for mb in minibatches:
+        mb["frame"] = mb["observation"][:, 0].long()
     assert len(minibatches) == 3 * per_member // 4 == agent.updates_per_batch
     epochs = [minibatches[i:i + 4] for i in range(0, 12, 4)]
     for epoch in epochs:
@@ -70,7 +77,7 @@ def test_ppo_ratio_is_one_on_the_first_minibatch_and_moves_after_an_update(seeds
                          "algo.num_epochs=2", "algo.actor.lr=0.01"], seeds=seeds)
     env = make_env(cfg.env, train=True, seed=seeds or 0)
     with set_exploration_type(ExplorationType.RANDOM), torch.no_grad():  # as the collector acts
-        batch = env.rollout(16, agent.collect_policy, break_when_any_done=False)
+        batch = agent.advantage(env.rollout(16, agent.collect_policy, break_when_any_done=False))
     minibatches = agent.minibatches(batch)
     first = next(minibatches)
     with torch.no_grad():

@@ -48,6 +48,9 @@ class Agent:
     members: int = 1
     # Where a loss parameter's member dim is (its name -> dim): first, unless e.g. an ensemble dim leads.
     member_dim: Callable[[str], int] = lambda name: 0
+    # The collected batch -> the same with advantages and value targets, once per batch before its
+    # gradient steps (PPO's GAE over the whole batch); compiled with the loss (rlpipe/update.py).
+    advantage: Callable[[TensorDictBase], TensorDictBase] | None = None
     # The collected batch -> what each of this iteration's gradient steps trains on (None: the default).
     minibatches: Callable[[TensorDictBase], Iterable[TensorDictBase]] | None = None
     # After each gradient step, its minibatch (with what the loss wrote into it, e.g. TD errors):

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 
+import torch
 from torch import nn
 
 # Keras' truncated normal keeps draws within 2 std and rescales so the std after truncation is the
@@ -19,7 +20,53 @@ def keras_variance_scaling_(linear: nn.Linear, scale: float = 2.0) -> None:
     nn.init.zeros_(linear.bias)
 
 
-ACTIVATIONS = {"relu": nn.ReLU, "tanh": nn.Tanh}
+# XLA's tanh (xla/service/llvm_ir/math_ops.cc, EmitFastTanh; Eigen's generic_fast_tanh_float): an
+# odd 13/6 rational in x on [-7.9053, 7.9053], beyond which float32 tanh is +-1.
+_TANH_CLAMP = 7.90531110763549805
+_TANH_P = (-2.76076847742355e-16, 2.00018790482477e-13, -8.60467152213735e-11, 5.12229709037114e-08,
+           1.48572235717979e-05, 6.37261928875436e-04, 4.89352455891786e-03)
+_TANH_Q = (1.19825839466702e-06, 1.18534705686654e-04, 2.26843463243900e-03, 4.89352518554385e-03)
+
+
+class _RationalTanh(torch.autograd.Function):
+    """tanh by XLA's rational approximation; the backward is tanh's own, g * (1 - y^2), as aten's."""
+
+    @staticmethod
+    def forward(x):
+        x = x.clamp(-_TANH_CLAMP, _TANH_CLAMP)
+        x2 = x * x
+        p, q = _TANH_P[0], _TANH_Q[0]
+        for a in _TANH_P[1:]:
+            p = p * x2 + a
+        for b in _TANH_Q[1:]:
+            q = q * x2 + b
+        return x * p / q
+
+    @staticmethod
+    def setup_context(ctx, inputs, output):
+        ctx.save_for_backward(output)
+
+    @staticmethod
+    def backward(ctx, grad):
+        (y,) = ctx.saved_tensors
+        return grad * (1 - y * y)
+
+
+class Tanh(nn.Module):
+    """`nn.Tanh`, but compiled (the losses, the rollout) it computes XLA's tanh, the one JAX's (and
+    so PureJaxRL's) networks use. Inductor's CPU tanh is SLEEF's `tanhf8_u10`: 7.5 ns per element
+    here, where the rational is 2.2 ns (4.2M elements, one AVX2 core: 32 ms against 9 ms), and the
+    hidden tanh was most of the compiled PPO graphs' own time. Its error is at most 3.2e-7 (tanh's
+    float32 values lie 6e-8 apart near +-1). Eager calls (evaluation, K=1 runs with
+    `trainer.compile=false`) keep `torch.tanh`, which the rational would make 4x slower."""
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        if torch.compiler.is_compiling():
+            return _RationalTanh.apply(x)
+        return torch.tanh(x)
+
+
+ACTIVATIONS = {"relu": nn.ReLU, "tanh": Tanh}
 
 
 def trunk(in_features: int, num_cells: list[int], activation=nn.ReLU, linear=nn.Linear) -> nn.Sequential:

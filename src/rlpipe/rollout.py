@@ -35,6 +35,7 @@ from torchrl.envs import EnvBase, ExplorationType, TransformedEnv, set_explorati
 
 from rlpipe.errors import ConfigError
 from rlpipe.torch_envs import ClassicControlEnv
+from rlpipe.update import compile_step
 
 TRANSFORMING_KEYS = ("reward_shaping", "truncation_is_terminal", "normalize_observations", "observation_stats_steps")
 
@@ -79,7 +80,7 @@ class Rollout:
         self.batches = total_frames // frames_per_batch
         if compile:
             base.xp = torch  # traced ops: the env's torch path
-            self.step = torch.compile(self._step, dynamic=False, options={"fallback_random": True})
+            self.step = compile_step(self._step, {"fallback_random": True}, dynamic=False)
         else:
             self.step = self._step
         first = base.reset()

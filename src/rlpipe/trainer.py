@@ -43,7 +43,7 @@ from rlpipe.run_outputs import RUN_LOG, MetricsLog, versions
 from rlpipe.seeding import SEED_OFFSETS, purpose_seeds, seed_everything, seeds_of
 from rlpipe.selection import finish
 from rlpipe.transfer import start_from
-from rlpipe.update import loss_terms, make_update
+from rlpipe.update import loss_terms, make_advantage, make_update
 from rlpipe.video import record_episodes
 
 
@@ -130,6 +130,7 @@ class Run:
     # Called after every periodic evaluation with (iteration, each member's mean return); a true
     # result stops the run there (a search's pruner, rlpipe/search.py).
     on_evaluate: Callable[[int, list[float]], bool] | None = None
+    advantage: Any = None  # rlpipe.update.make_advantage: the agent's, compiled with the update
     _solo: Any = None
 
     @property
@@ -227,8 +228,9 @@ def setup(cfg: DictConfig, run_dir: Path, resume: bool, member_seeds: list[int] 
             eval_env.append_transform(transform)
     collector, warmup_frames = build_collector(cfg, agent, seeds, t.iterations,
                                                resumed["frames"] if resumed is not None else 0)
-    update = make_update(agent, t.compile and agent.compilable, compile_options(t.compile_options))
-    run = Run(cfg, t, run_dir, agent, collector, eval_env, members, update, warmup_frames, on_evaluate=on_evaluate)
+    compiled, options = t.compile and agent.compilable, compile_options(t.compile_options)
+    run = Run(cfg, t, run_dir, agent, collector, eval_env, members, make_update(agent, compiled, options),
+              warmup_frames, on_evaluate=on_evaluate, advantage=make_advantage(agent, compiled, options))
     per_member = agent.frames_per_batch * cfg.collector.get("num_workers", 1) // len(seeds)
     RUN_LOG.info(f"{'resuming' if resume else 'training'} algo={cfg.algo.name} on {cfg.env.name} "
                  f"({cfg.env.get('backend', 'gymnasium')} backend), seeds {seeds}, {t.iterations} iterations of "
@@ -334,6 +336,8 @@ def loop(run: Run) -> None:
             if run.frames <= run.warmup_frames:  # warm-up: the random policy fills the buffer
                 continue
             run.iteration += 1
+            if run.advantage is not None:
+                batch = run.advantage(batch)
             for minibatch in agent.minibatches(batch):  # replay draws, the fresh batch, or PPO's epochs
                 step = run.update(minibatch)
                 loss = step[0]

@@ -13,6 +13,16 @@ from rlpipe.agent import Agent
 from rlpipe.members import clip_grad_norm_per_member, member_loss
 
 
+def compile_step(fn, options: dict | None = None, **kwargs):
+    """`torch.compile` without Dynamo's guards on modules: the trainer changes no module attribute
+    between calls (parameters, buffers and schedules change in place, as graph inputs), and those
+    guards were the costliest part of each call's check. Profiled at PPO CartPole, PureJaxRL's
+    config, K=16 (one core): 1.3 ms of a 12 ms gradient step and 0.19 ms of each 1 ms rollout step,
+    against 0.29 ms and 0.11 ms without them."""
+    options = {**(options or {}), "guard_filter_fn": torch.compiler.skip_guard_on_all_nn_modules_unsafe}
+    return torch.compile(fn, options=options, **kwargs)
+
+
 def loss_terms(loss: torch.nn.Module) -> list[str]:
     """The `loss*` entries the loss module returns, in its order (the metrics' per-term columns).
     A loss with a single `loss` entry (DQN's) has no terms beside the total."""
@@ -38,7 +48,7 @@ def make_update(agent: Agent, compile: bool, compile_options: dict | None = None
     # the DQN defaults: 1.01 ms per step whole, 0.75 ms loss-only with the algorithms' fused Adam).
     if compile:
         settle_lazy_attributes(agent.loss)
-    forward = torch.compile(member_losses, options=compile_options or None) if compile else member_losses
+    forward = compile_step(member_losses, compile_options) if compile else member_losses
 
     def update(batch):
         loss, terms = forward(batch)
@@ -50,6 +60,24 @@ def make_update(agent: Agent, compile: bool, compile_options: dict | None = None
         return loss.detach(), {k: v.detach() for k, v in terms.items() if k != "loss"}
 
     return update
+
+
+def make_advantage(agent: Agent, compile: bool, compile_options: dict | None = None):
+    """The agent's per-batch advantage estimate (PPO's GAE), without gradients; compiled with the
+    update. Measured at PPO CartPole, PureJaxRL's config, K=16 members (one core): GAE over the
+    [64 copies, 128 steps] batch took 27.0 ms eagerly and 12.9 ms compiled, most of it the critic
+    on every observation and next observation."""
+    if agent.advantage is None:
+        return None
+    if compile:
+        settle_lazy_attributes(agent.advantage)
+    estimate = compile_step(agent.advantage, compile_options) if compile else agent.advantage
+
+    def advantage(batch):
+        with torch.no_grad():
+            return estimate(batch)
+
+    return advantage
 
 
 def settle_lazy_attributes(loss: torch.nn.Module) -> None:

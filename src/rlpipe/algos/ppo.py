@@ -39,6 +39,12 @@ def make_agent(cfg: DictConfig, env: EnvBase, iterations: int, seeds: list[int] 
     loss = ClipPPOLoss(actor, critic, clip_epsilon=cfg.clip_epsilon, entropy_coeff=cfg.entropy_coef,
                        critic_coeff=cfg.critic_coef, loss_critic_type=cfg.loss_critic_type,
                        clip_value=cfg.clip_value, normalize_advantage=False, reduction="none")
+    # ClipPPOLoss keeps clip_value as a tensor buffer and branches on it (`if self.clip_value:`): a
+    # data-dependent branch, which split the compiled loss into 5 graphs (torch._dynamo.explain) and
+    # cost ~10 guard checks per step. A Python float in the instance dict shadows the buffer (the
+    # state dict keeps it): one graph.
+    if loss.clip_value is not None:
+        loss.__dict__["clip_value"] = float(loss.clip_value)
     advantage = GAE(gamma=cfg.gamma, lmbda=cfg.gae_lambda, value_network=critic, average_gae=False)
     loss.to(device)
     groups = [{"params": list(actor.parameters()), "lr": cfg.actor.lr},
@@ -52,12 +58,17 @@ def make_agent(cfg: DictConfig, env: EnvBase, iterations: int, seeds: list[int] 
         schedules.append(LinearAnneal(loss.clip_epsilon, cfg.clip_epsilon, cfg.clip_epsilon * cfg.clip_end_factor,
                                       total_steps))
 
+    # The minibatches carry only what the loss reads: indexing the whole batch (15 entries) cost
+    # 1.08 ms per minibatch at K=16, these 6 entries 0.29 ms.
+    keys = loss.tensor_keys
+    needed = list(dict.fromkeys([*actor.in_keys, *critic.in_keys, keys.action, keys.sample_log_prob,
+                                 keys.advantage, keys.value_target, keys.value]))
+
     def minibatches(batch: TensorDictBase):
-        """`num_epochs` passes over the batch ([K * N copies, T], member-major), each a fresh
-        permutation of every member's own frames: minibatch j holds `batch_size` frames of each member."""
-        with torch.no_grad():
-            batch = advantage(batch)
-        flat = batch.reshape(-1)
+        """`num_epochs` passes over the batch ([K * N copies, T], member-major, with its advantages),
+        each a fresh permutation of every member's own frames: minibatch j holds `batch_size` frames
+        of each member."""
+        flat = batch.select(*needed).reshape(-1)
         per_member = flat.numel() // members
         offsets = torch.arange(members, device=flat.device).unsqueeze(1) * per_member
         for _ in range(cfg.num_epochs):
@@ -75,6 +86,6 @@ def make_agent(cfg: DictConfig, env: EnvBase, iterations: int, seeds: list[int] 
     return Agent(
         policy=actor, collect_policy=actor, loss=loss, optimizer=optimizer,
         frames_per_batch=frames * members, updates_per_batch=steps_per_batch, schedules=schedules,
-        members=members, max_grad_norm=cfg.max_grad_norm, minibatches=minibatches,
+        members=members, max_grad_norm=cfg.max_grad_norm, advantage=advantage, minibatches=minibatches,
         metrics=lambda: {"clip_epsilon": float(loss.clip_epsilon)} if cfg.clip_end_factor != 1.0 else {},
     )
