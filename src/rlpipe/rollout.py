@@ -90,7 +90,8 @@ class Rollout:
     def _draw_resets(self, which: list[int] | None = None) -> torch.Tensor:
         """The next reset state of each copy in `which` (all: None), from its own Generator."""
         rngs = self.base.rngs if which is None else [self.base.rngs[i] for i in which]
-        return torch.from_numpy(np.stack([self.base.initial_state(rng) for rng in rngs])).to(torch.float64)
+        drawn = np.stack([self.base.initial_state(rng) for rng in rngs])
+        return torch.from_numpy(drawn).to(self.base.device, torch.float64)
 
     def _step(self, observation: torch.Tensor, state: torch.Tensor, steps: torch.Tensor, reset_state: torch.Tensor):
         """One step of every copy: the policy's outputs, the transition, and the carried state,
@@ -139,7 +140,7 @@ class Rollout:
         carrier.set("reset_state", reset_state)
         batch = TensorDict({key: torch.stack(values, 1) for key, values in rows.items()},
                            batch_size=(base.num_envs, self.steps_per_batch))
-        flags = torch.zeros(base.num_envs, self.steps_per_batch, 1, dtype=torch.bool)
+        flags = torch.zeros(base.num_envs, self.steps_per_batch, 1, dtype=torch.bool, device=base.device)
         batch.update({"done": flags, "terminated": flags.clone(), "truncated": flags.clone()})
         return self.postproc(batch) if self.postproc is not None else batch
 

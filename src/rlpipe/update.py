@@ -69,8 +69,6 @@ def make_advantage(agent: Agent, compile: bool, compile_options: dict | None = N
     on every observation and next observation."""
     if agent.advantage is None:
         return None
-    if compile:
-        settle_lazy_attributes(agent.advantage)
     estimate = compile_step(agent.advantage, compile_options) if compile else agent.advantage
 
     def advantage(batch):

@@ -45,7 +45,17 @@ def make_agent(cfg: DictConfig, env: EnvBase, iterations: int, seeds: list[int] 
     # state dict keeps it): one graph.
     if loss.clip_value is not None:
         loss.__dict__["clip_value"] = float(loss.clip_value)
-    advantage = GAE(gamma=cfg.gamma, lmbda=cfg.gae_lambda, value_network=critic, average_gae=False)
+    gae = torch.compiler.disable(GAE(gamma=cfg.gamma, lmbda=cfg.gae_lambda, value_network=None, average_gae=False))
+
+    def advantage(batch: TensorDictBase) -> TensorDictBase:
+        """GAE over the fresh batch. The critic's values of every observation and next observation
+        are computed here, where the trainer compiles them (rlpipe/update.py `make_advantage`), each
+        as one call like GAE's own; TorchRL's GAE then reads them and runs eagerly (a graph break):
+        compiling it too cost 33 s more with a cold cache at K=16 (K=16: 27 ms eagerly per batch,
+        13 ms compiled whole)."""
+        batch.set(critic.out_keys[0], critic.module(batch["observation"]))
+        batch.set(("next", critic.out_keys[0]), critic.module(batch["next", "observation"]))
+        return gae(batch)
     loss.to(device)
     groups = [{"params": list(actor.parameters()), "lr": cfg.actor.lr},
               {"params": list(critic.parameters()), "lr": cfg.critic.lr}]
