@@ -394,3 +394,21 @@ def test_a_member_evaluates_from_its_slice_of_the_runs_latest_checkpoint(tmp_pat
         last = json.loads((tmp_path / "run" / f"seed_{seed}" / "summary.json").read_text())["last_policy_return"]
         assert report["checkpoint_iteration"] == 40
         assert (report["mean"], report["min"], report["max"]) == (last["mean"], last["min"], last["max"])
+
+
+def test_the_compiled_tanh_is_xlas_rational_within_its_error_and_the_eager_one_is_torchs():
+    """rlpipe.networks.Tanh: eagerly `torch.tanh` exactly; compiled, XLA's rational approximation,
+    within 3.2e-7 of float64 tanh over [-12, 12] (saturating to +-1 beyond the clamp), with tanh's
+    own gradient 1 - y^2 of its output."""
+    from rlpipe.networks import Tanh
+
+    x = torch.linspace(-12, 12, 20001, dtype=torch.float32)
+    assert torch.equal(Tanh()(x), torch.tanh(x))
+    compiled = torch.compile(Tanh())
+    xg = x.clone().requires_grad_(True)
+    y = compiled(xg)
+    assert not torch.equal(y.detach(), torch.tanh(x))  # the rational, not torch's tanh
+    assert (y.detach().double() - torch.tanh(x.double())).abs().max().item() <= 3.2e-7
+    assert y.detach().abs().max().item() <= 1.0
+    y.backward(torch.ones_like(y))
+    torch.testing.assert_close(xg.grad, 1 - y.detach() ** 2, rtol=0, atol=2e-7)  # up to a fused multiply-add
