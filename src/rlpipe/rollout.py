@@ -80,7 +80,7 @@ class Rollout:
         self.batches = total_frames // frames_per_batch
         if compile:
             base.xp = torch  # traced ops: the env's torch path
-            self.step = compile_step(self._step, {"fallback_random": True}, dynamic=False)
+            self.step = compile_step(self._step, {"fallback_random": True}, module_guards=False, dynamic=False)
         else:
             self.step = self._step
         first = base.reset()

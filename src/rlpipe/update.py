@@ -13,14 +13,17 @@ from rlpipe.agent import Agent
 from rlpipe.members import clip_grad_norm_per_member, member_loss
 
 
-def compile_step(fn, options: dict | None = None, **kwargs):
-    """`torch.compile` without Dynamo's guards on modules: the trainer changes no module attribute
-    between calls (parameters, buffers and schedules change in place, as graph inputs), and those
-    guards were the costliest part of each call's check. Profiled at PPO CartPole, PureJaxRL's
-    config, K=16 (one core): 1.3 ms of a 12 ms gradient step and 0.19 ms of each 1 ms rollout step,
-    against 0.29 ms and 0.11 ms without them."""
-    options = {**(options or {}), "guard_filter_fn": torch.compiler.skip_guard_on_all_nn_modules_unsafe}
-    return torch.compile(fn, options=options, **kwargs)
+def compile_step(fn, options: dict | None = None, module_guards: bool = True, **kwargs):
+    """`torch.compile`; with `module_guards=False`, without Dynamo's guards on modules, where the
+    trainer changes no module attribute between calls (parameters, buffers and schedules change in
+    place, as graph inputs) and the graph has no breaks: those guards were the costliest part of each
+    call's check. Profiled at PPO CartPole, PureJaxRL's config, K=16 (one core): 1.3 ms of a 12 ms
+    gradient step and 0.19 ms of each 1 ms rollout step, against 0.29 ms and 0.11 ms without them.
+    Not for every loss: DistributionalDQNLoss's graph breaks (`.item()`) then resumed on a stale
+    frame (`tests/test_config.py::test_the_compiled_update_compiles_on_its_first_call_only[rainbow]`)."""
+    if not module_guards:
+        options = {**(options or {}), "guard_filter_fn": torch.compiler.skip_guard_on_all_nn_modules_unsafe}
+    return torch.compile(fn, options=options or None, **kwargs)
 
 
 def loss_terms(loss: torch.nn.Module) -> list[str]:
@@ -48,7 +51,7 @@ def make_update(agent: Agent, compile: bool, compile_options: dict | None = None
     # the DQN defaults: 1.01 ms per step whole, 0.75 ms loss-only with the algorithms' fused Adam).
     if compile:
         settle_lazy_attributes(agent.loss)
-    forward = compile_step(member_losses, compile_options) if compile else member_losses
+    forward = compile_step(member_losses, compile_options, agent.module_guards) if compile else member_losses
 
     def update(batch):
         loss, terms = forward(batch)
@@ -69,7 +72,7 @@ def make_advantage(agent: Agent, compile: bool, compile_options: dict | None = N
     on every observation and next observation."""
     if agent.advantage is None:
         return None
-    estimate = compile_step(agent.advantage, compile_options) if compile else agent.advantage
+    estimate = compile_step(agent.advantage, compile_options, agent.module_guards) if compile else agent.advantage
 
     def advantage(batch):
         with torch.no_grad():

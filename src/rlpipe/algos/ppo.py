@@ -97,5 +97,6 @@ def make_agent(cfg: DictConfig, env: EnvBase, iterations: int, seeds: list[int] 
         policy=actor, collect_policy=actor, loss=loss, optimizer=optimizer,
         frames_per_batch=frames * members, updates_per_batch=steps_per_batch, schedules=schedules,
         members=members, max_grad_norm=cfg.max_grad_norm, advantage=advantage, minibatches=minibatches,
+        module_guards=False,  # ClipPPOLoss is one graph (clip_value above)
         metrics=lambda: {"clip_epsilon": float(loss.clip_epsilon)} if cfg.clip_end_factor != 1.0 else {},
     )
