@@ -16,8 +16,7 @@ from rlpipe.members import clip_grad_norm_per_member, member_loss
 def compile_step(fn, options: dict | None = None, module_guards: bool = True, **kwargs):
     """`torch.compile`; with `module_guards=False`, without Dynamo's guards on modules, where the
     trainer changes no module attribute between calls (parameters, buffers and schedules change in
-    place, as graph inputs) and the graph has no breaks: those guards were the costliest part of each
-    call's check. Profiled at PPO CartPole, PureJaxRL's config, K=16 (one core): 1.3 ms of a 12 ms
+    place, as graph inputs): those guards were the costliest part of each call's check. Profiled at PPO CartPole, PureJaxRL's config, K=16 (one core): 1.3 ms of a 12 ms
     gradient step and 0.19 ms of each 1 ms rollout step, against 0.29 ms and 0.11 ms without them.
     Not for every loss: DistributionalDQNLoss's graph breaks (`.item()`) then resumed on a stale
     frame (`tests/test_config.py::test_the_compiled_update_compiles_on_its_first_call_only[rainbow]`)."""
@@ -68,8 +67,8 @@ def make_update(agent: Agent, compile: bool, compile_options: dict | None = None
 def make_advantage(agent: Agent, compile: bool, compile_options: dict | None = None):
     """The agent's per-batch advantage estimate (PPO's GAE), without gradients; compiled with the
     update. Measured at PPO CartPole, PureJaxRL's config, K=16 members (one core): GAE over the
-    [64 copies, 128 steps] batch took 27.0 ms eagerly and 12.9 ms compiled, most of it the critic
-    on every observation and next observation."""
+    [64 copies, 128 steps] batch took 27.0 ms eagerly, most of it the critic on every observation and
+    next observation; 15 ms with PPO's critic compiled (rlpipe/algos/ppo.py)."""
     if agent.advantage is None:
         return None
     estimate = compile_step(agent.advantage, compile_options, agent.module_guards) if compile else agent.advantage
