@@ -16,10 +16,11 @@ from rlpipe.members import clip_grad_norm_per_member, member_loss
 def compile_step(fn, options: dict | None = None, module_guards: bool = True, **kwargs):
     """`torch.compile`; with `module_guards=False`, without Dynamo's guards on modules, where the
     trainer changes no module attribute between calls (parameters, buffers and schedules change in
-    place, as graph inputs): those guards were the costliest part of each call's check. Profiled at PPO CartPole, PureJaxRL's config, K=16 (one core): 1.3 ms of a 12 ms
-    gradient step and 0.19 ms of each 1 ms rollout step, against 0.29 ms and 0.11 ms without them.
-    Not for every loss: DistributionalDQNLoss's graph breaks (`.item()`) then resumed on a stale
-    frame (`tests/test_config.py::test_the_compiled_update_compiles_on_its_first_call_only[rainbow]`)."""
+    place, as graph inputs): those guards were the costliest part of each call's check. Profiled at
+    PPO CartPole, PureJaxRL's config, K=16 (one core): 1.3 ms of a 12 ms gradient step and 0.19 ms
+    of each 1 ms rollout step, against 0.29 ms and 0.11 ms without them. Not for every loss:
+    DistributionalDQNLoss's graph breaks (`.item()`) then resumed on a stale frame
+    (`tests/test_config.py::test_the_compiled_update_compiles_on_its_first_call_only[rainbow]`)."""
     if not module_guards:
         options = {**(options or {}), "guard_filter_fn": torch.compiler.skip_guard_on_all_nn_modules_unsafe}
     return torch.compile(fn, options=options or None, **kwargs)
