@@ -43,8 +43,8 @@ class Agent:
     # a factory, because worker processes build their own envs.
     env_transforms: Callable[[], list[Transform]] | None = None
     compilable: bool = True  # False where torch.compile would recompile the update on every batch
-    # False: the compiled update skips Dynamo's guards on modules (rlpipe/update.py compile_step),
-    # where its loss is one graph whose modules change nothing but tensors between calls.
+    # False: the compiled update and advantage skip Dynamo's guards on modules (rlpipe/update.py
+    # compile_step), for agents whose modules change nothing but tensors between calls (PPO).
     module_guards: bool = True
     # Independent agents trained together (rlpipe/members.py): every batch, and every network's
     # parameters, lead with them member-major; frames_per_batch and init_random_frames count all.
