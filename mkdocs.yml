@@ -2,7 +2,7 @@
 # Offline by design: no web fonts (font: false), no scripts or styles from a CDN; diagrams are SVG
 # files in docs/diagrams/. Benchmark tables are generated: python benchmarks/tables.py.
 site_name: rlpipe
-site_description: A Hydra + TorchRL reinforcement-learning pipeline (DQN, A2C, PPO, SAC)
+site_description: A Hydra + TorchRL reinforcement-learning pipeline (DQN, A2C, PPO, SAC, TD3)
 docs_dir: docs
 use_directory_urls: false   # pages are plain .html files: the built site also reads from disk
 
@@ -36,6 +36,7 @@ nav:
       - A2C: algorithms/a2c.md
       - PPO: algorithms/ppo.md
       - SAC: algorithms/sac.md
+      - TD3: algorithms/td3.md
   - User guide:
       - Running and config: guide/running.md
       - What a run leaves behind: guide/outputs.md

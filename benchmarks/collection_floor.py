@@ -70,8 +70,7 @@ def hand_collected_loop(cfg, updates: int, num_envs: int = 4, capacity: int = 10
         start = time.perf_counter()
         for _ in range(n):
             collect(epsilon)
-            update(storage.get(torch.randint(size, (256,))))
-            agent.target_updater.step()
+            update(storage.get(torch.randint(size, (256,))))  # the target networks' step included
             for schedule in agent.schedules:
                 schedule.step()
         return n / (time.perf_counter() - start)

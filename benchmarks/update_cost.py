@@ -55,9 +55,7 @@ def measure(overrides: list[str], warmup: int, steps: int) -> float:
     def updates(n: int) -> None:  # n gradient steps, iteration after iteration (PPO: its epochs' minibatches)
         while n > 0:
             for minibatch in agent.minibatches(batch):
-                run.update(minibatch)
-                if agent.target_updater is not None:
-                    agent.target_updater.step()
+                run.update(minibatch)  # the target networks' step included
                 n -= 1
                 if n == 0:
                     return

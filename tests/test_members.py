@@ -66,7 +66,7 @@ def _transitions(n: int, obs: int, actions: int, seed: int) -> TensorDict:
 
 
 def _grads(agent):
-    return [p.grad.clone() for p in agent.loss.parameters()]
+    return [None if p.grad is None else p.grad.clone() for p in agent.loss.parameters()]  # None: not trained
 
 
 def _dqn_rows(members, per_member, obs, actions):
@@ -130,6 +130,7 @@ def fixed_noise(monkeypatch):
     call draws all members' noise at once."""
     monkeypatch.setattr(torch.distributions.Normal, "rsample",
                         lambda self, sample_shape=(): self.loc + torch.sin(1e3 * self.loc) * self.scale)
+    monkeypatch.setattr(torch, "randn_like", lambda x: torch.sin(1e3 * x))  # TD3's smoothing noise, of the action
 
 
 @pytest.mark.parametrize("overrides,make_batch", [
@@ -149,6 +150,11 @@ def fixed_noise(monkeypatch):
     (["algo=ppo", "env=cartpole", "algo.max_grad_norm=0.05", "algo.clip_value=0.2"], _ppo_rows),
     (["algo=ppo", "env=pendulum", "algo.actor.scale=parameter"], _ppo_continuous_rows),
     (["algo=sac", "env=pendulum", "algo.max_grad_norm=0.5", "algo.actor.num_cells=[16]",
+      "algo.critic.num_cells=[16]"], _sac_rows),
+    # TD3's first step trains the critic alone (SB3's cycle); with no delay, the actor's term too
+    (["algo=td3", "env=pendulum", "algo.max_grad_norm=0.5", "algo.actor.num_cells=[16]",
+      "algo.critic.num_cells=[16]"], _sac_rows),
+    (["algo=td3", "env=pendulum", "algo.policy_delay=1", "algo.actor.num_cells=[16]",
       "algo.critic.num_cells=[16]"], _sac_rows),
 ])
 def test_a_members_update_equals_the_one_network_update_on_its_rows(overrides, make_batch, fixed_noise):
@@ -172,13 +178,18 @@ def test_a_members_update_equals_the_one_network_update_on_its_rows(overrides, m
         stacked.loss.load_state_dict(before)
         _load_member(solo, stacked, k, members)
         solo.optimizer.state.clear()  # fresh Adam moments, as the stacked optimizer's first step had
+        solo.gradient_steps, solo.loss_terms = 0, {}  # the first step of a policy delay's cycle, as the stacked one's
         loss, solo_terms = make_update(solo, compile=False)(data[k * rows:(k + 1) * rows])
         torch.testing.assert_close(loss, losses[k:k + 1], rtol=1e-5, atol=1e-6)
         assert solo_terms.keys() == terms.keys()
         for term, value in solo_terms.items():  # each loss term's column too
-            torch.testing.assert_close(value, terms[term][k:k + 1], rtol=1e-5, atol=1e-6, msg=term)
+            # equal_nan: a delayed actor's term before its first step (TD3)
+            torch.testing.assert_close(value, terms[term][k:k + 1], rtol=1e-5, atol=1e-6, equal_nan=True, msg=term)
         names = [name for name, _ in stacked.loss.named_parameters()]
         for name, g_stacked, g_solo in zip(names, stacked_grads, _grads(solo), strict=True):
+            if g_stacked is None or g_solo is None:  # a delayed actor's step: neither trains it
+                assert g_stacked is None and g_solo is None, name
+                continue
             torch.testing.assert_close(g_stacked.movedim(stacked.member_dim(name), 0)[k].reshape(g_solo.shape),
                                        g_solo, rtol=1e-5, atol=1e-7, msg=name)
         for key, value in solo.loss.state_dict().items():
@@ -213,13 +224,14 @@ PPO_SMALL = [*_BASE, "algo=ppo", "env=cartpole", "trainer.iterations=12", "train
 SAC_SMALL = [*_BASE, "algo=sac", "env=pendulum", "trainer.iterations=40", "trainer.eval_every=10",
              "trainer.log_every=5", "algo.init_random_frames=40", "algo.batch_size=16", "algo.buffer_size=1000",
              "algo.actor.num_cells=[16]", "algo.critic.num_cells=[16]"]
+TD3_SMALL = [*[o for o in SAC_SMALL if o != "algo=sac"], "algo=td3"]
 
 
 @pytest.mark.parametrize("overrides",
                          [SMALL, A2C_SMALL, [*A2C_SMALL, "algo.actor.network=lstm", "algo.actor.num_cells=[16,8]",
                            "env.max_episode_steps=50"],  # short episodes: the recurrent cell steps slowly
-                          PPO_SMALL, SAC_SMALL, [*SAC_SMALL, "algo.ou_noise.enabled=true"]],
-                         ids=["dqn", "a2c", "a2c_lstm", "ppo", "sac", "sac_ou_noise"])
+                          PPO_SMALL, SAC_SMALL, [*SAC_SMALL, "algo.ou_noise.enabled=true"], TD3_SMALL],
+                         ids=["dqn", "a2c", "a2c_lstm", "ppo", "sac", "sac_ou_noise", "td3"])
 def test_changing_one_members_seed_leaves_the_others_rows_unchanged(tmp_path, overrides):
     cfg = compose_config(overrides)
     train(cfg, tmp_path / "a", member_seeds=[0, 1, 2])

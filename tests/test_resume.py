@@ -148,6 +148,10 @@ def test_checkpoint_restores_every_part_of_the_training_state(tmp_path):
      "algo.frames_per_batch=4", "algo.updates_per_batch=2", "algo.batch_size=16", "algo.buffer_size=1000",
      "algo.actor.num_cells=[16]", "algo.critic.num_cells=[16]", "trainer.eval_episodes=2",
      "trainer.final_eval_episodes=2", "trainer.validation_episodes=2", "env.max_episode_steps=100"],
+    # MuJoCo: each copy's integration state is saved; Hopper terminates, so resets fall inside the run
+    ["algo=td3", "env=hopper", "trainer.iterations=120", "algo.init_random_frames=40", "algo.batch_size=16",
+     "algo.buffer_size=1000", "algo.actor.num_cells=[16]", "algo.critic.num_cells=[16]", "trainer.eval_episodes=2",
+     "trainer.final_eval_episodes=2", "trainer.validation_episodes=2", "env.max_episode_steps=100"],
 ])
 def test_resumed_run_ends_exactly_like_an_uninterrupted_one(tmp_path, overrides):
     """Interrupted after its first checkpoint and resumed, a single-process run ends with the same

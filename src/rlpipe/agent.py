@@ -56,6 +56,14 @@ class Agent:
     advantage: Callable[[TensorDictBase], TensorDictBase] | None = None
     # The collected batch -> what each of this iteration's gradient steps trains on (None: the default).
     minibatches: Callable[[TensorDictBase], Iterable[TensorDictBase]] | None = None
+    # TD3's delayed policy updates (rlpipe/update.py make_update): every `policy_delay`-th gradient
+    # step trains `loss` whole and steps the target networks; the others train `critic_loss` (the
+    # loss module's value terms alone).
+    policy_delay: int = 1
+    critic_loss: Callable[[TensorDictBase], TensorDictBase] | None = None
+    # Gradient steps taken, and each loss term's latest value (with a policy delay): checkpointed.
+    gradient_steps: int = 0
+    loss_terms: dict[str, torch.Tensor] = field(default_factory=dict)
     # After each gradient step, its minibatch (with what the loss wrote into it, e.g. TD errors):
     # prioritized replay's new priorities.
     after_update: Callable[[TensorDictBase], None] | None = None
@@ -64,6 +72,8 @@ class Agent:
     observation_stats: dict[str, torch.Tensor] | None = None
 
     def __post_init__(self):
+        if self.policy_delay > 1 and self.critic_loss is None:
+            raise ValueError("a policy delay needs the critic's loss for the steps between the actor's")
         if self.minibatches is None:
             self.minibatches = self._replay_draws if self.replay_buffer is not None else self._fresh_batch
 
@@ -98,7 +108,8 @@ class Agent:
     def state_dict(self) -> dict[str, Any]:
         """Everything training changes: networks (target networks included), exploration counters,
         optimizer, schedules, the replay buffer's contents and write position, the target updater's
-        step count (TorchRL's `HardUpdate` keeps it as a plain attribute, outside any state dict)."""
+        step count (TorchRL's `HardUpdate` keeps it as a plain attribute, outside any state dict), the
+        gradient steps taken and the latest loss terms (a policy delay's place in its cycle)."""
         return {
             "loss": self.loss.state_dict(),
             "collect_policy": self.collect_policy.state_dict(),
@@ -107,6 +118,8 @@ class Agent:
             "replay_buffer": self.replay_buffer.state_dict() if self.replay_buffer is not None else None,
             "target_updater_counter": getattr(self.target_updater, "counter", None),
             "observation_stats": self.observation_stats,  # frozen: restored by the trainer (resume)
+            "gradient_steps": self.gradient_steps,
+            "loss_terms": dict(self.loss_terms),
         }
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
@@ -119,3 +132,5 @@ class Agent:
             self.replay_buffer.load_state_dict(state["replay_buffer"])
         if state.get("target_updater_counter") is not None:
             self.target_updater.counter = state["target_updater_counter"]
+        self.gradient_steps = state.get("gradient_steps", 0)  # checkpoints before policy delays: no cycle
+        self.loss_terms = dict(state.get("loss_terms", {}))

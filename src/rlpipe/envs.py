@@ -14,6 +14,7 @@ from torchrl.data import Unbounded
 from torchrl.envs import (
     Compose,
     DeviceCastTransform,
+    DoubleToFloat,
     EnvBase,
     GymEnv,
     GymWrapper,
@@ -159,6 +160,8 @@ def make_env(
     device = torch.device(device) if device is not None else None
     base = _base_env(cfg, num_envs * len(seeds), render_mode, device)
     transforms = []
+    if base.observation_spec["observation"].dtype == torch.float64:  # MuJoCo's: the networks are float32
+        transforms.append(DoubleToFloat(in_keys=["observation"], in_keys_inv=[]))
     if train and cfg.get("reward_shaping") is not None:
         transforms.append(instantiate(cfg.reward_shaping))
     if train and cfg.get("truncation_is_terminal", False):

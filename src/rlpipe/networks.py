@@ -137,3 +137,21 @@ def init_tf_agents_q_network(net: nn.Module, output_weight_range: float = 0.03, 
     for layer in outputs:
         nn.init.uniform_(layer.weight, -output_weight_range, output_weight_range)
         nn.init.constant_(layer.bias, output_bias)
+
+
+class Concat(nn.Module):
+    """observation, action -> one Q-network input."""
+
+    def forward(self, observation: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
+        return torch.cat([observation, action], -1)
+
+
+def state_action_value_network(observations: int, actions: int, num_cells: list[int]):
+    """Q(s, a) for continuous actions (SAC's and TD3's critics): an MLP on [observation, action]
+    writing `state_action_value`, the key TorchRL's SACLoss and TD3Loss read."""
+    from tensordict.nn import TensorDictModule, TensorDictSequential
+
+    return TensorDictSequential(
+        TensorDictModule(Concat(), ["observation", "action"], ["observation_action"]),
+        TensorDictModule(mlp(observations + actions, 1, list(num_cells)), ["observation_action"],
+                         ["state_action_value"]))

@@ -142,6 +142,22 @@ class TrainerConfig(Checked):  # rlpipe/trainer.py
     video_every: int | None = setting(None, nullable(count(1)))  # iterations between filmed episodes; null: none
 
 
+def gymnasium_id_check(name: str, key: str) -> None:
+    """One line for an id Gymnasium does not know (with its "did you mean") or whose simulator is not
+    installed (MuJoCo, Box2D: Gymnasium names the pip extra), before anything is built."""
+    import gymnasium as gym
+    from gymnasium.envs.registration import load_env_creator
+
+    try:
+        entry_point = gym.spec(name).entry_point
+        if isinstance(entry_point, str):
+            load_env_creator(entry_point)  # imports the env's module: mujoco, Box2D
+    except gym.error.DependencyNotInstalled as e:
+        raise ConfigError(f"{key}={name!r} needs a simulator that is not installed: {e}") from None
+    except gym.error.Error as e:  # NameNotFound, VersionNotFound, DeprecatedEnv, ...
+        raise ConfigError(f"{key}={name!r} is not a Gymnasium env here: {e}") from None
+
+
 @dataclass
 class EnvConfig(Checked):  # rlpipe/envs.py; conf/env/<name>.yaml set what differs
     name: str = MISSING  # the Gymnasium id
@@ -157,6 +173,8 @@ class EnvConfig(Checked):  # rlpipe/envs.py; conf/env/<name>.yaml set what diffe
     success: Any = None  # evaluation success: terminated | truncated | a minimum return
 
     def rules(self, root: Any, prefix: str) -> None:
+        if self.backend == "gymnasium":
+            gymnasium_id_check(self.name, f"{prefix}name")
         shaping = self.reward_shaping if isinstance(self.reward_shaping, dict) else {}
         if shaping.get("form") is not None:
             need(shaping["form"] in ("bonus", "potential"), f"{prefix}reward_shaping.form", shaping["form"],
@@ -359,13 +377,20 @@ class OUNoiseConfig(Checked):  # Ornstein-Uhlenbeck noise on the collected actio
 
 
 @dataclass
-class SACConfig(ReplayAlgoConfig):  # rlpipe/algos/sac.py; defaults: SB3's SAC; conf/tuned/sac_<env>.yaml: RL Zoo's
-    name: str = "sac"
+class ActorCriticReplayConfig(ReplayAlgoConfig):
+    """SAC's and TD3's shared keys, at SB3's defaults for both: one env step per copy and one gradient
+    step per frame each iteration, a 1M buffer, 100 random frames first, Polyak targets."""
+
     frames_per_batch: int = redefault(ReplayAlgoConfig, "frames_per_batch", II("env.num_envs"))  # one step per copy
     updates_per_batch: int = redefault(ReplayAlgoConfig, "updates_per_batch", II(".frames_per_batch"))  # 1 per frame
     buffer_size: int = redefault(ReplayAlgoConfig, "buffer_size", 1_000_000)
     init_random_frames: int = redefault(ReplayAlgoConfig, "init_random_frames", 100)  # SB3's learning_starts
-    tau: float = setting(0.005, within(0, 1, "(]"))  # soft target update per gradient step
+    tau: float = setting(0.005, within(0, 1, "(]"))  # soft target update per target step
+
+
+@dataclass
+class SACConfig(ActorCriticReplayConfig):  # rlpipe/algos/sac.py; SB3 SAC defaults; conf/tuned/sac_<env>.yaml: RL Zoo
+    name: str = "sac"
     learn_alpha: bool = True  # the entropy temperature is learned towards target_entropy
     alpha_init: float = setting(1.0, above(0))
     alpha_lr: float = setting(3e-4, above(0))
@@ -374,6 +399,27 @@ class SACConfig(ReplayAlgoConfig):  # rlpipe/algos/sac.py; defaults: SB3's SAC; 
     actor: SACActorConfig = nested(SACActorConfig)
     critic: SACCriticConfig = nested(SACCriticConfig)
     ou_noise: OUNoiseConfig = nested(OUNoiseConfig)
+
+
+@dataclass
+class TD3NetworkConfig(Checked):
+    num_cells: list[int] = setting([400, 300], CELLS)  # the actor's, and each Q-network's (SB3's TD3: [400, 300])
+    lr: float = setting(1e-3, above(0))
+
+
+@dataclass
+class TD3Config(ActorCriticReplayConfig):  # rlpipe/algos/td3.py; defaults: SB3's TD3; DDPG: policy_delay=1,
+    # target_policy_noise=0, num_qvalue_nets=1 (SB3's DDPG is that TD3)
+    name: str = "td3"
+    policy_delay: int = setting(2, count(1))  # critic steps per actor and target-network step
+    num_qvalue_nets: int = setting(2, count(1))  # clipped double Q: the target is the least of them
+    # In units of each action's half range, as SB3 (normalised actions) and CleanRL (action_scale) have
+    # them: Humanoid's +-0.4 torques get std 0.2 x 0.4.
+    target_policy_noise: float = setting(0.2, at_least(0))  # target-policy smoothing's std
+    target_noise_clip: float = setting(0.5, at_least(0))  # ... clipped to +-this
+    exploration_noise: float = setting(0.1, at_least(0))  # Gaussian on collected actions (RL Zoo's, CleanRL's)
+    actor: TD3NetworkConfig = nested(TD3NetworkConfig)
+    critic: TD3NetworkConfig = nested(TD3NetworkConfig)
 
 
 @dataclass
@@ -440,7 +486,7 @@ class Config(Checked):  # conf/config.yaml: the groups' defaults
     search: SearchConfig | None = None  # src/search.py's (an experiment's search: block); training ignores it
 
 
-ALGO_SCHEMAS = {"dqn": DQNConfig, "a2c": A2CConfig, "ppo": PPOConfig, "sac": SACConfig}
+ALGO_SCHEMAS = {"dqn": DQNConfig, "a2c": A2CConfig, "ppo": PPOConfig, "sac": SACConfig, "td3": TD3Config}
 
 
 def register() -> None:

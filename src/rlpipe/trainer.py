@@ -346,8 +346,6 @@ def loop(run: Run) -> None:
                     diverged(run, f"the loss is {values}", (~torch.isfinite(loss)).nonzero()[0].item())
                 if agent.after_update is not None:  # e.g. new priorities: never from a non-finite step
                     agent.after_update(minibatch)
-                if agent.target_updater is not None:
-                    agent.target_updater.step()
                 for schedule in agent.schedules:
                     schedule.step()
 

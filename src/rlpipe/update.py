@@ -1,8 +1,11 @@
-"""The gradient step: loss -> backward -> (per-member clipping) -> optimizer, compiled.
+"""The gradient step: loss -> backward -> (per-member clipping) -> optimizer -> target networks,
+the loss compiled.
 
 Each member minimises the sum of the loss module's `loss*` terms, each reduced to that member's mean.
 The step returns every term per member as well, so that the metrics show the actor's, critic's,
 temperature's and entropy's losses apart (`loss_actor`, `loss_qvalue`, ...), as CleanRL logs them.
+With a policy delay (TD3) the steps between the actor's train the critic alone; they report the
+actor's term as its last step left it.
 """
 
 from __future__ import annotations
@@ -34,16 +37,27 @@ def loss_terms(loss: torch.nn.Module) -> list[str]:
 
 
 def make_update(agent: Agent, compile: bool, compile_options: dict | None = None):
-    """One gradient step on a batch; returns (each member's total loss [K], {term: [K]}).
-    `compile_options`: inductor options for the compiled loss (rlpipe.config.compile_options)."""
+    """One gradient step on a batch; returns (each member's total loss [K], {term: [K]}); the total is
+    the sum of the terms returned. `compile_options`: inductor options for the compiled loss
+    (rlpipe.config.compile_options).
+
+    `agent.policy_delay` > 1 (TD3): the last of every `policy_delay` steps trains `agent.loss` whole
+    and steps the target networks, as SB3's TD3 does (`_n_updates % policy_delay == 0`); the others
+    train `agent.critic_loss` only, so the actor has no gradient and Adam leaves it as it is. Those
+    report the actor's term as its latest step left it (NaN before its first); `agent.gradient_steps`
+    and these latest terms are checkpointed, so a resumed run keeps its place in the cycle."""
     named = list(agent.loss.named_parameters())
     params, dims = [p for _, p in named], [agent.member_dim(name) for name, _ in named]
     members = agent.members
 
-    def member_losses(batch):
-        losses = agent.loss(batch)
-        terms = {k: member_loss(v, members) for k, v in losses.items() if k.startswith("loss")}
-        return sum(terms.values()), terms
+    def losses_of(loss_module):
+        def member_losses(batch):
+            losses = loss_module(batch)
+            terms = {k: member_loss(v, members) for k, v in losses.items() if k.startswith("loss")}
+            return sum(terms.values()), terms
+        return member_losses
+
+    member_losses = losses_of(agent.loss)
 
     # Per-call Python overhead in the loss dominates at these network sizes, so the loss (its forward,
     # and through AOTAutograd its backward) is compiled. Only the loss: Dynamo will not trace
@@ -51,16 +65,31 @@ def make_update(agent: Agent, compile: bool, compile_options: dict | None = None
     # the DQN defaults: 1.01 ms per step whole, 0.75 ms loss-only with the algorithms' fused Adam).
     if compile:
         settle_lazy_attributes(agent.loss)
-    forward = compile_step(member_losses, compile_options, agent.module_guards) if compile else member_losses
+
+    def compiled(fn):
+        return compile_step(fn, compile_options, agent.module_guards) if compile else fn
+
+    forward = compiled(member_losses)
+    terms_of_policy_steps = loss_terms(agent.loss)  # the columns every step reports
+    critic_forward = compiled(losses_of(agent.critic_loss)) if agent.policy_delay > 1 else None
 
     def update(batch):
-        loss, terms = forward(batch)
+        agent.gradient_steps += 1
+        policy_step = agent.gradient_steps % agent.policy_delay == 0
+        loss, terms = (forward if policy_step else critic_forward)(batch)
         agent.optimizer.zero_grad(set_to_none=True)
         loss.sum().backward()  # members share no parameter: each gets exactly its own gradient
         if agent.max_grad_norm is not None:
             clip_grad_norm_per_member(params, agent.max_grad_norm, members, dims)
         agent.optimizer.step()
-        return loss.detach(), {k: v.detach() for k, v in terms.items() if k != "loss"}
+        if policy_step and agent.target_updater is not None:
+            agent.target_updater.step()
+        terms = {k: v.detach() for k, v in terms.items() if k != "loss"}
+        if agent.policy_delay == 1:
+            return loss.detach(), terms
+        agent.loss_terms.update(terms)
+        reported = {k: agent.loss_terms.get(k, torch.full_like(loss, torch.nan)) for k in terms_of_policy_steps}
+        return sum(v for v in reported.values() if not v.isnan().all()), reported
 
     return update
 

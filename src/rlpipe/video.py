@@ -16,6 +16,10 @@ from rlpipe.envs import make_env
 from rlpipe.evaluation import random_policy
 
 os.environ.setdefault("SDL_VIDEODRIVER", "dummy")  # headless rgb_array rendering: no display, no SDL warnings
+if not os.environ.get("DISPLAY"):
+    # MuJoCo without a display: EGL (Mesa's libEGL, as Debian's libegl1 + libegl-mesa0 give it). Gymnasium
+    # tries GLFW first, whose context then fails in `mjr_makeContext`; read when the first renderer is made.
+    os.environ.setdefault("MUJOCO_GL", "egl")
 
 
 def write_video(path: Path, frames: list[np.ndarray], fps: int, gif: bool = False) -> Path:

@@ -16,7 +16,7 @@ from omegaconf import DictConfig
 from torchrl.envs import EnvBase
 
 from rlpipe.agent import Agent
-from rlpipe.algos import a2c, dqn, ppo, sac
+from rlpipe.algos import a2c, dqn, ppo, sac, td3
 from rlpipe.errors import ConfigError
 
 ALGORITHMS: dict[str, Callable[..., Agent]] = {
@@ -24,6 +24,7 @@ ALGORITHMS: dict[str, Callable[..., Agent]] = {
     "a2c": a2c.make_agent,
     "ppo": ppo.make_agent,
     "sac": sac.make_agent,
+    "td3": td3.make_agent,
 }
 
 

@@ -18,15 +18,8 @@ from rlpipe.agent import Agent
 from rlpipe.envs import is_discrete, observation_size
 from rlpipe.errors import ConfigError
 from rlpipe.members import build_members
-from rlpipe.networks import mlp
+from rlpipe.networks import mlp, state_action_value_network
 from rlpipe.replay import transition_postproc, transition_replay_buffer
-
-
-class Concat(nn.Module):
-    """observation, action -> one Q-network input."""
-
-    def forward(self, observation: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
-        return torch.cat([observation, action], -1)
 
 
 class MemberSACLoss(SACLoss):
@@ -65,10 +58,7 @@ def make_agent(cfg: DictConfig, env: EnvBase, iterations: int, seeds: list[int] 
     obs, act = observation_size(env), spec.shape[-1]
 
     def networks():  # actor, then the two Q-networks: each member's from its own seed
-        q = [TensorDictSequential(TensorDictModule(Concat(), ["observation", "action"], ["observation_action"]),
-                                  TensorDictModule(mlp(obs + act, 1, list(cfg.critic.num_cells)),
-                                                   ["observation_action"], ["state_action_value"]))
-             for _ in range(2)]
+        q = [state_action_value_network(obs, act, cfg.critic.num_cells) for _ in range(2)]
         return nn.ModuleDict({"actor": mlp(obs, 2 * act, list(cfg.actor.num_cells)), "q": nn.ModuleList(q)})
 
     nets = build_members(networks, seeds)
