@@ -1,9 +1,10 @@
-"""Stable-Baselines3 reference learning curves on Gymnasium's v5 MuJoCo tasks (issue 29's table):
-RL Zoo's hyperparameters (hyperparams/sac.yml `mujoco-defaults`: SB3's SAC defaults with
-learning_starts 10,000), one seed, one torch thread, a greedy evaluation of 10 episodes every
-`--eval-every` env steps (episode i seeded seed + 2 + i, as the pipeline's test episodes are), each
-appended as one JSON line to <out>/curve.jsonl as soon as it is measured. A checkpoint (model and
-replay buffer, SB3's own files) every `--checkpoint-every` steps lets `--resume` go on after a stop.
+"""Stable-Baselines3 reference learning curves on Gymnasium's v5 MuJoCo tasks (issue 29's table): RL
+Zoo's hyperparameters (hyperparams/{sac,td3}.yml `mujoco-defaults`: SB3's defaults with
+learning_starts 10,000, and for TD3 Gaussian action noise of std 0.1), one seed, one torch thread, a
+greedy evaluation of 10 episodes every `--eval-every` env steps (episode i seeded seed + 2 + i, as
+the pipeline's test episodes are), each appended as one JSON line to <out>/curve.jsonl as soon as it
+is measured. A checkpoint (model and replay buffer, SB3's own files) every `--checkpoint-every`
+steps lets `--resume` go on after a stop.
 
     pip install torch==2.13.0 "stable-baselines3==2.9.2" "gymnasium[mujoco]==1.4.0"
     python benchmarks/sb3_mujoco.py sac HalfCheetah-v5 --steps 1000000 --out /path/to/sac_halfcheetah_0
@@ -23,9 +24,11 @@ import gymnasium as gym
 import numpy as np
 import torch
 
-ZOO = {  # algo -> RL Zoo's MuJoCo kwargs (its hyperparams/<algo>.yml)
+ZOO = {  # algo -> RL Zoo's MuJoCo kwargs (its hyperparams/<algo>.yml `mujoco-defaults`)
     "sac": dict(learning_starts=10_000),
+    "td3": dict(learning_starts=10_000),
 }
+NOISE_STD = {"td3": 0.1}  # Zoo's `noise_type: normal, noise_std: 0.1`: SB3 adds it to actions scaled to [-1, 1]
 
 
 def evaluate(model, env_id: str, seed: int, episodes: int, env_kwargs: dict | None = None) -> list[float]:
@@ -58,9 +61,10 @@ def main() -> None:
     args = parser.parse_args()
     torch.set_num_threads(1)
     import stable_baselines3
-    from stable_baselines3 import SAC
+    from stable_baselines3 import SAC, TD3
+    from stable_baselines3.common.noise import NormalActionNoise
 
-    algo_class = {"sac": SAC}[args.algo]
+    algo_class = {"sac": SAC, "td3": TD3}[args.algo]
     args.out.mkdir(parents=True, exist_ok=True)
     env = gym.make(args.env_id)
     ckpt = args.out / "model.zip"
@@ -70,10 +74,15 @@ def main() -> None:
         done = model.num_timesteps
         wall = json.loads((args.out / "progress.json").read_text())["wall_s"]
     else:
-        model = algo_class("MlpPolicy", env, seed=args.seed, device="cpu", verbose=0, **ZOO[args.algo])
+        kwargs = dict(ZOO[args.algo])
+        if args.algo in NOISE_STD:
+            n = env.action_space.shape[-1]
+            kwargs["action_noise"] = NormalActionNoise(np.zeros(n), NOISE_STD[args.algo] * np.ones(n))
+        model = algo_class("MlpPolicy", env, seed=args.seed, device="cpu", verbose=0, **kwargs)
         done, wall = 0, 0.0
         (args.out / "run.json").write_text(json.dumps({
-            "algo": args.algo, "env": args.env_id, "seed": args.seed, "kwargs": ZOO[args.algo], "steps": args.steps,
+            "algo": args.algo, "env": args.env_id, "seed": args.seed, "kwargs": ZOO[args.algo],
+            "noise_std": NOISE_STD.get(args.algo), "steps": args.steps,
             "stable_baselines3": stable_baselines3.__version__, "torch": torch.__version__,
             "gymnasium": gym.__version__, "python": platform.python_version()}, indent=2))
     while done < args.steps:

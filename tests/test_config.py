@@ -219,12 +219,15 @@ def test_compile_options_reach_torch_compile_as_dotted_inductor_keys(tmp_path, m
 
 
 @pytest.mark.parametrize("algo", ["algo=dqn env=mountaincar algo.init_random_frames=300", "algo=a2c env=cartpole",
-                                  "experiment=mountaincar_rainbow algo.init_random_frames=300"],
-                         ids=["dqn", "a2c", "rainbow"])
+                                  "experiment=mountaincar_rainbow algo.init_random_frames=300",
+                                  "algo=td3 env=pendulum algo.init_random_frames=40 algo.batch_size=16 "
+                                  "algo.actor.num_cells=[16] algo.critic.num_cells=[16]"],
+                         ids=["dqn", "a2c", "rainbow", "td3"])
 def test_the_compiled_update_compiles_on_its_first_call_only(tmp_path, algo):
     """TorchRL's losses fill attributes lazily on their first call (DQNLoss's in_keys, GAE's
     vmap_randomness); traced unset, the second update recompiled. Every graph now comes from the first
-    update: the next ones compile nothing."""
+    update (with a policy delay, the first cycle's: the critic's graph, then the whole loss's): the
+    next ones compile nothing."""
     from torch._dynamo.utils import counters
 
     from rlpipe.trainer import loop, setup
@@ -241,4 +244,5 @@ def test_the_compiled_update_compiles_on_its_first_call_only(tmp_path, algo):
 
     run.update = counted
     loop(run)
-    assert graphs[0] > 0 and graphs[1:] == [graphs[0]] * (len(graphs) - 1), graphs
+    cycle = run.agent.policy_delay
+    assert graphs[0] > 0 and graphs[cycle:] == [graphs[cycle - 1]] * (len(graphs) - cycle), graphs

@@ -109,3 +109,12 @@ def test_mujoco_missing_is_one_line_naming_the_install(tmp_path):
     assert proc.stderr.strip().splitlines()[-1] == (
         "config error: env.name='HalfCheetah-v5' needs a simulator that is not installed: "
         'MuJoCo is not installed, run `pip install "gymnasium[mujoco]"`')
+
+
+def test_a_mujoco_episode_films_headless(tmp_path):
+    """No display here: rlpipe/video.py picks MuJoCo's EGL backend (Gymnasium would try GLFW first)."""
+    from rlpipe.video import record_episodes
+
+    cfg = compose_config(["algo=td3", "env=halfcheetah", "env.max_episode_steps=10"])
+    video = record_episodes(cfg.env, None, tmp_path / "cheetah", episodes=1, seed=0)
+    assert video["frames"] == 11 and (tmp_path / "cheetah.mp4").stat().st_size > 0

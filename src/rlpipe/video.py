@@ -52,7 +52,8 @@ def record_episodes(env_cfg: DictConfig, policy, path: Path, *, episodes: int, s
     device = next((p.device for p in policy.parameters()), None) if policy is not None else None
     env = make_env(env_cfg, train=False, seed=seed, num_envs=1, render_mode="rgb_array",
                    policy_transforms=policy_transforms, device=device)
-    env.append_transform(PixelRenderTransform(out_keys=["pixels"]))
+    # MuJoCo renders a flipped view (negative strides), which a tensor cannot hold: copied contiguous.
+    env.append_transform(PixelRenderTransform(out_keys=["pixels"], preproc=np.ascontiguousarray))
     actor = random_policy(env) if policy is None else policy
     frames, returns = [], []
     with set_exploration_type(ExplorationType.DETERMINISTIC):

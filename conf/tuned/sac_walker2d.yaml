@@ -1,0 +1,17 @@
+# @package _global_
+# Applied to `algo=sac env=walker2d`: RL Zoo's SAC on MuJoCo (hyperparams/sac.yml `mujoco-defaults`:
+# SB3's SAC with learning_starts 10000), as benchmarks/sb3_mujoco.py runs SB3 on Walker2d-v5. One copy
+# and one gradient step per frame, as SB3 steps it (`train_freq 1, gradient_steps 1`); the issue's
+# budget of 300,000 frames.
+trainer:
+  iterations: 290000    # 10,000 random warm-up frames + 290,000 x 1 = 300,000 frames per member
+  eval_every: 5000      # every 5,000 frames
+  eval_episodes: 10
+  log_every: 1000
+  checkpoint_every: 10000
+
+env:
+  num_envs: 1
+
+algo:
+  init_random_frames: 10000
