@@ -3,6 +3,7 @@ errors."""
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 
@@ -118,3 +119,23 @@ def test_a_mujoco_episode_films_headless(tmp_path):
     cfg = compose_config(["algo=td3", "env=halfcheetah", "env.max_episode_steps=10"])
     video = record_episodes(cfg.env, None, tmp_path / "cheetah", episodes=1, seed=0)
     assert video["frames"] == 11 and (tmp_path / "cheetah.mp4").stat().st_size > 0
+
+
+def test_a_missing_opengl_library_for_mujoco_videos_is_one_line(tmp_path):
+    """MUJOCO_GL=osmesa without libOSMesa (not installed here) stands for any missing GL library.
+    In a subprocess: the backend's import sets PyOpenGL's platform for the whole process."""
+    script = ("import sys; from pathlib import Path; sys.path.insert(0, 'tests')\n"
+              "from conftest import compose_config\n"
+              "from rlpipe.errors import ConfigError\n"
+              "from rlpipe.video import record_episodes\n"
+              "cfg = compose_config(['algo=td3', 'env=halfcheetah', 'env.max_episode_steps=10'])\n"
+              "try:\n"
+              f"    record_episodes(cfg.env, None, Path({str(tmp_path)!r}) / 'v', episodes=1, seed=0)\n"
+              "except ConfigError as e:\n"
+              "    print(e)\n")
+    proc = subprocess.run([sys.executable, "-c", script], cwd=ROOT, capture_output=True, text=True, timeout=300,
+                          env={**os.environ, "MUJOCO_GL": "osmesa"})
+    lines = proc.stdout.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("HalfCheetah-v5 cannot render here: MuJoCo's MUJOCO_GL=osmesa"), \
+        proc.stdout + proc.stderr
+    assert lines[0].endswith("apt-get install libosmesa6)") and not (tmp_path / "v.mp4").exists()

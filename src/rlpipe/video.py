@@ -3,6 +3,7 @@ LunarLander's stepping ~4x even when no frame is taken, so training and eval env
 
 from __future__ import annotations
 
+import importlib
 import os
 from pathlib import Path
 
@@ -13,6 +14,7 @@ from torchrl.envs import ExplorationType, set_exploration_type
 from torchrl.record import PixelRenderTransform
 
 from rlpipe.envs import make_env
+from rlpipe.errors import ConfigError
 from rlpipe.evaluation import random_policy
 
 os.environ.setdefault("SDL_VIDEODRIVER", "dummy")  # headless rgb_array rendering: no display, no SDL warnings
@@ -42,6 +44,26 @@ def write_video(path: Path, frames: list[np.ndarray], fps: int, gif: bool = Fals
         return path.with_suffix(".gif")
 
 
+def check_mujoco_rendering(env_id: str) -> None:
+    """One line where a MuJoCo env cannot render here (its OpenGL library missing), before any episode
+    runs: the loader's errors differ by backend (PyOpenGL's NullFunctionError, ImportError, ...)."""
+    import gymnasium as gym
+
+    entry_point = gym.spec(env_id).entry_point
+    backend = os.environ.get("MUJOCO_GL")
+    if not (isinstance(entry_point, str) and entry_point.startswith("gymnasium.envs.mujoco")) or \
+            backend not in ("egl", "osmesa"):
+        return
+    try:
+        context = importlib.import_module(f"mujoco.{backend}").GLContext(16, 16)
+        context.free()
+    except Exception as err:  # noqa: BLE001 (any loader failure means the same to the user)
+        need = "libegl1 libegl-mesa0" if backend == "egl" else "libosmesa6"
+        raise ConfigError(f"{env_id} cannot render here: MuJoCo's MUJOCO_GL={backend} backend failed "
+                          f"({type(err).__name__}: {str(err).splitlines()[0] if str(err) else ''}); "
+                          f"install its library (Debian/Ubuntu: apt-get install {need})") from None
+
+
 @torch.no_grad()
 def record_episodes(env_cfg: DictConfig, policy, path: Path, *, episodes: int, seed: int,
                     policy_transforms=None, fps: int = 30, frame_step: int = 1, downscale: int = 1,
@@ -49,6 +71,7 @@ def record_episodes(env_cfg: DictConfig, policy, path: Path, *, episodes: int, s
     """Renders `episodes` deterministic episodes of `policy` (or a uniform random one for
     policy=None) on the unshaped env into one video; returns its path, frame count and returns.
     `frame_step` keeps every n-th frame and `downscale` every n-th pixel (small previews)."""
+    check_mujoco_rendering(env_cfg.name)
     device = next((p.device for p in policy.parameters()), None) if policy is not None else None
     env = make_env(env_cfg, train=False, seed=seed, num_envs=1, render_mode="rgb_array",
                    policy_transforms=policy_transforms, device=device)
