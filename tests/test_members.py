@@ -318,7 +318,8 @@ def test_a_worker_batch_is_regrouped_by_member():
     assert out["code"].tolist() == expected
 
 
-@pytest.mark.parametrize("overrides", [[*SMALL, "trainer.iterations=60"], [*A2C_SMALL, "trainer.iterations=12"]])
+@pytest.mark.parametrize("overrides", [[*SMALL, "trainer.iterations=60"], [*A2C_SMALL, "trainer.iterations=12"],
+                                       [*TD3_SMALL, "trainer.iterations=20"]], ids=["dqn", "a2c", "td3"])
 def test_several_seeds_with_worker_processes(tmp_path, overrides):
     summary = train(compose_config([*overrides, "num_seeds=2", "collector.num_workers=2", "trainer.eval_every=6",
                                     "trainer.log_every=6"]), tmp_path / "run")

@@ -147,7 +147,8 @@ def test_what_ppo_and_sac_cannot_do_is_one_line(overrides, message):
         _agent(overrides)
 
 
-@pytest.mark.parametrize("overrides", [PPO_SMALL, SAC_SMALL], ids=["ppo", "sac"])
+@pytest.mark.parametrize("overrides", [PPO_SMALL, SAC_SMALL, [*[o for o in SAC_SMALL if o != "algo=sac"], "algo=td3"]],
+                         ids=["ppo", "sac", "td3"])
 def test_a_several_seed_run_trains_evaluates_and_films_each_member(tmp_path, overrides):
     summary = train(compose_config([*overrides, "num_seeds=2", "trainer.video_every=12"]), tmp_path / "run")
     assert summary["seeds"] == [0, 1] and set(summary["members"]) == {"0", "1"}

@@ -62,10 +62,13 @@ def test_ray_batches_have_the_structure_of_the_local_collectors():
     torch.testing.assert_close(ray_batch["observation"][:, :, 0], local_batch["observation"][:, :, 0])
 
 
-@pytest.mark.parametrize("algo, workers", [("a2c", 2), ("dqn", 3)])  # 3 workers share the 2 CPUs
+@pytest.mark.parametrize("algo, workers", [("a2c", 2), ("dqn", 3), ("td3", 2)])  # 3 workers share the 2 CPUs
 def test_ray_workers_train_a_few_iterations(tmp_path, algo, workers):
     pytest.importorskip("ray")
-    args = ["algo=a2c", "env=cartpole", "env.num_envs=2", "algo.num_steps=8"] if algo == "a2c" else [*SMALL]
+    args = {"a2c": ["algo=a2c", "env=cartpole", "env.num_envs=2", "algo.num_steps=8"], "dqn": [*SMALL],
+            "td3": [*[o for o in SMALL if not o.startswith("algo.")], "algo=td3", "env=pendulum",
+                    "algo.init_random_frames=40", "algo.batch_size=16", "algo.actor.num_cells=[16]",
+                    "algo.critic.num_cells=[16]"]}[algo]
     result = run_train([*args, *RAY, f"collector.num_workers={workers}", "trainer.iterations=20", *FEW,
                         f"hydra.run.dir={tmp_path}/run"], cwd=tmp_path, timeout=600)
     assert result.returncode == 0, result.stderr[-3000:]

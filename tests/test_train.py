@@ -360,7 +360,10 @@ TINY = [o for o in SMALL if not o.startswith("algo.")] + [
       "algo.entropy_coef=0.01"], ["loss_objective", "loss_entropy", "loss_critic"]),
     (["algo=sac", "env=pendulum", "algo.init_random_frames=16", "algo.batch_size=8", "num_seeds=2"],
      ["loss_actor", "loss_qvalue", "loss_alpha"]),
-], ids=["dqn", "a2c", "ppo", "sac_k2"])
+    # TD3's 4 steps an iteration end on the actor's (SB3's cycle): every row's terms are that step's
+    (["algo=td3", "env=pendulum", "algo.init_random_frames=16", "algo.batch_size=8", "num_seeds=2"],
+     ["loss_actor", "loss_qvalue"]),
+], ids=["dqn", "a2c", "ppo", "sac_k2", "td3_k2"])
 def test_metrics_hold_each_loss_term_and_their_sum(tmp_path, overrides, terms):
     """`loss` is the total each member minimised; `loss_<term>` columns hold its parts (CleanRL's
     losses/* charts), every one the loss module returned, and they add up to `loss`."""
