@@ -9,6 +9,9 @@ trainer:
   eval_episodes: 10
   log_every: 1000
   checkpoint_every: 10000
+  compile_options:      # inductor's vector code off: 0.91x (TD3) and 0.92x (SAC) the update's time at HalfCheetah, K=3
+    cpp:                # (benchmarks/update_cost.py, 2 repeats each: TD3 134/135 -> 120/126 ms, SAC 109/107 -> 104/96 ms)
+      simdlen: 1
 
 env:
   num_envs: 1
