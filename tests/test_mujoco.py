@@ -139,3 +139,18 @@ def test_a_missing_opengl_library_for_mujoco_videos_is_one_line(tmp_path):
     assert len(lines) == 1 and lines[0].startswith("HalfCheetah-v5 cannot render here: MuJoCo's MUJOCO_GL=osmesa"), \
         proc.stdout + proc.stderr
     assert lines[0].endswith("apt-get install libosmesa6)") and not (tmp_path / "v.mp4").exists()
+
+
+def test_loading_the_v5_models_prints_no_deprecation_noise():
+    """MuJoCo 4's `settotalmass` warning (printed by its C library on every model load) goes to debug
+    logging: a 4-copy env and an evaluation env leave the console clean."""
+    script = ("import sys; sys.path.insert(0, 'tests')\n"
+              "from conftest import compose_config\n"
+              "from rlpipe.envs import make_env\n"
+              "cfg = compose_config(['algo=sac', 'env=humanoid'])\n"
+              "make_env(cfg.env, train=True, seed=0).rollout(2)\n"
+              "make_env(cfg.env, train=False, seed=1, num_envs=2).rollout(2)\n"
+              "print('built')\n")
+    proc = subprocess.run([sys.executable, "-c", script], cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0 and proc.stdout.strip() == "built", proc.stderr[-2000:]
+    assert "settotalmass" not in proc.stderr + proc.stdout

@@ -3,6 +3,8 @@ truncation-as-termination) that `conf/env/*.yaml` switch on and off."""
 
 from __future__ import annotations
 
+import logging
+import warnings
 from collections.abc import Callable
 
 import gymnasium as gym
@@ -110,7 +112,26 @@ def _base_env(cfg: DictConfig, num_envs: int, render_mode: str | None, device: t
     return _gym_env(cfg, num_envs, render_mode)
 
 
+def _route_mujoco_warnings(env_id: str) -> None:
+    """MuJoCo 4 prints, on every load of Gymnasium's v5 models, that their `settotalmass` compiler
+    attribute is deprecated: once per env copy and again for every evaluation env. That one goes to
+    debug logging; any other MuJoCo warning (an unstable simulation's) becomes a Python warning."""
+    entry_point = gym.spec(env_id).entry_point
+    if not (isinstance(entry_point, str) and entry_point.startswith("gymnasium.envs.mujoco")):
+        return
+    import mujoco
+
+    def route(message: str) -> None:
+        if "'settotalmass' is deprecated" in message:
+            logging.getLogger(__name__).debug("MuJoCo: %s", message)
+        else:
+            warnings.warn(f"MuJoCo: {message}", RuntimeWarning, stacklevel=2)
+
+    mujoco.set_mju_user_warning(route)
+
+
 def _gym_env(cfg: DictConfig, num_envs: int, render_mode: str | None) -> EnvBase:
+    _route_mujoco_warnings(cfg.name)
     kwargs = dict(cfg.get("kwargs") or {})
     make = dict(max_episode_steps=cfg.max_episode_steps, render_mode=render_mode, **kwargs)
     if num_envs == 1:
