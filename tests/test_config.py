@@ -117,8 +117,8 @@ def test_a_negative_priority_exponent_is_refused_in_one_line():
 
 
 def test_an_unknown_algorithm_name_is_refused():
-    with pytest.raises(ConfigError, match=r"algo.name='td3' is out of range: it must be dqn, a2c, ppo or sac"):
-        check_config(compose_config(["algo.name=td3"]))
+    with pytest.raises(ConfigError, match=r"algo.name='ddpg' is out of range: it must be dqn, a2c, ppo, sac or td3"):
+        check_config(compose_config(["algo.name=ddpg"]))
 
 
 def test_bad_value_stops_the_run_with_one_line_before_training(tmp_path):
