@@ -15,4 +15,4 @@ mkdir -p "$out"
 for pair in "${pairs[@]}"; do echo "$pair"; done | xargs -P "${JOBS:-2}" -I{} sh -c \
   'pair={}; python src/train.py algo=${pair%%_*} env=${pair#*_} num_seeds=3 seed=0 trainer.progress_bar=false \
      hydra.run.dir='"$out"'/$pair > '"$out"'/$pair.log 2>&1 && echo "$pair done" || echo "$pair FAILED"'
-for pair in "${pairs[@]}"; do python src/report.py "$out/$pair" > /dev/null && cat "$out/$pair/report.md"; done
+for pair in "${pairs[@]}"; do python src/report.py "$out/$pair" > /dev/null && cat "$out/$pair/report/report.md"; done
