@@ -15,7 +15,8 @@ The timed region is the same work on both sides:
   `--parallel`, the two sides of a pair run at the same time, one on each core (each the other's
   busy neighbour), and swap cores from pair to pair.
 
-    pip install -e ".[dev]"   # and, in the same or another venv:  pip install -e ".[purejaxrl]"
+    pip install -e ".[dev]"   # and in a venv of its own (gymnax pins gymnasium<1.4):
+    python3 -m venv jaxvenv && jaxvenv/bin/pip install -r benchmarks/requirements-purejaxrl.txt
     python benchmarks/onpolicy_seeds.py --seeds 1 16 64 --pairs 3 --jax-python /path/to/jax/venv/bin/python
     python benchmarks/onpolicy_seeds.py --seeds 64 --parallel --jax-python ...   # both sides at once, cores 0 and 1
     python benchmarks/onpolicy_seeds.py --a2c 1 8          # A2C LunarLanderContinuous frames/s
