@@ -16,8 +16,7 @@ from torchrl.modules import AdditiveGaussianModule, TanhModule
 from torchrl.objectives import SoftUpdate, TD3Loss, ValueEstimators
 
 from rlpipe.agent import Agent
-from rlpipe.envs import is_discrete, observation_size
-from rlpipe.errors import ConfigError
+from rlpipe.envs import continuous_action_spec, observation_size
 from rlpipe.members import build_members
 from rlpipe.networks import mlp, state_action_value_network
 from rlpipe.replay import transition_postproc, transition_replay_buffer
@@ -52,10 +51,7 @@ def make_agent(cfg: DictConfig, env: EnvBase, iterations: int, seeds: list[int] 
                device: str = "cpu") -> Agent:
     """`iterations`: the trainer's, each `frames_per_batch` env steps and `updates_per_batch`
     gradient steps. `seeds`: one per member (rlpipe/members.py); None: one agent from the global RNG."""
-    spec = env.full_action_spec_unbatched["action"]
-    if is_discrete(spec):
-        raise ConfigError("algo=td3 needs a continuous action space; this env's actions are discrete "
-                          "(use algo=dqn or algo=ppo)")
+    spec = continuous_action_spec(env, "td3")
     members = 1 if seeds is None else len(seeds)
     obs, act = observation_size(env), spec.shape[-1]
 
