@@ -1,6 +1,7 @@
 """Stable-Baselines3 reference learning curves on Gymnasium's v5 MuJoCo tasks (issue 29's table): RL
 Zoo's hyperparameters (hyperparams/{sac,td3}.yml `mujoco-defaults`: SB3's defaults with
-learning_starts 10,000, and for TD3 Gaussian action noise of std 0.1), one seed, one torch thread, a
+learning_starts 10,000, and for TD3 Gaussian action noise of std 0.1; hyperparams/ppo.yml's
+Hopper-v3 entry for PPO, with its VecNormalize), one seed, one torch thread, a
 greedy evaluation of 10 episodes every `--eval-every` env steps (episode i seeded seed + 2 + i, as
 the pipeline's test episodes are), each appended as one JSON line to <out>/curve.jsonl as soon as it
 is measured. A checkpoint (model and replay buffer, SB3's own files) every `--checkpoint-every`
@@ -24,22 +25,29 @@ import gymnasium as gym
 import numpy as np
 import torch
 
-ZOO = {  # algo -> RL Zoo's MuJoCo kwargs (its hyperparams/<algo>.yml `mujoco-defaults`)
+ZOO = {  # algo -> RL Zoo's MuJoCo kwargs (its hyperparams/<algo>.yml `mujoco-defaults`; PPO: Hopper's entry)
     "sac": dict(learning_starts=10_000),
     "td3": dict(learning_starts=10_000),
+    "ppo": dict(n_steps=512, batch_size=32, gamma=0.999, learning_rate=9.80828e-05, ent_coef=0.00229519,
+                clip_range=0.2, n_epochs=5, gae_lambda=0.99, max_grad_norm=0.7, vf_coef=0.835671),
 }
+# PPO's policy_kwargs: log_std_init -2, ortho_init false, ReLU, 256-256 for pi and vf (built in main: nn.ReLU)
+NORMALIZE = {"ppo"}  # Zoo's `normalize: true`: VecNormalize with the algorithm's gamma
 NOISE_STD = {"td3": 0.1}  # Zoo's `noise_type: normal, noise_std: 0.1`: SB3 adds it to actions scaled to [-1, 1]
 
 
-def evaluate(model, env_id: str, seed: int, episodes: int, env_kwargs: dict | None = None) -> list[float]:
-    """Greedy returns of `episodes` episodes, episode i seeded seed + 2 + i (also sb3_reference.py's)."""
+def evaluate(model, env_id: str, seed: int, episodes: int, env_kwargs: dict | None = None,
+             normalize=None) -> list[float]:
+    """Greedy returns of `episodes` episodes, episode i seeded seed + 2 + i (also sb3_reference.py's).
+    `normalize`: the training VecNormalize, whose observation statistics the policy reads through
+    (frozen: normalize_obs does not update them), on the true reward."""
     returns = []
     for i in range(episodes):
         env = gym.make(env_id, **(env_kwargs or {}))
         obs, _ = env.reset(seed=seed + 2 + i)
         done, total = False, 0.0
         while not done:
-            action, _ = model.predict(obs, deterministic=True)
+            action, _ = model.predict(obs if normalize is None else normalize.normalize_obs(obs), deterministic=True)
             obs, reward, terminated, truncated, _ = env.step(action)
             total, done = total + float(reward), terminated or truncated
         returns.append(total)
@@ -61,16 +69,22 @@ def main() -> None:
     args = parser.parse_args()
     torch.set_num_threads(1)
     import stable_baselines3
-    from stable_baselines3 import SAC, TD3
+    from stable_baselines3 import PPO, SAC, TD3
     from stable_baselines3.common.noise import NormalActionNoise
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
-    algo_class = {"sac": SAC, "td3": TD3}[args.algo]
+    algo_class = {"sac": SAC, "td3": TD3, "ppo": PPO}[args.algo]
     args.out.mkdir(parents=True, exist_ok=True)
     env = gym.make(args.env_id)
+    if args.algo in NORMALIZE:
+        env = VecNormalize(DummyVecEnv([lambda: gym.make(args.env_id)]), gamma=ZOO[args.algo]["gamma"])
+        if args.resume and (args.out / "vecnormalize.pkl").is_file():
+            env = VecNormalize.load(str(args.out / "vecnormalize.pkl"), env.venv)
     ckpt = args.out / "model.zip"
     if args.resume and ckpt.is_file():
         model = algo_class.load(ckpt, env=env, device="cpu")
-        model.load_replay_buffer(args.out / "replay_buffer.pkl")
+        if args.algo != "ppo":
+            model.load_replay_buffer(args.out / "replay_buffer.pkl")
         done = model.num_timesteps
         wall = json.loads((args.out / "progress.json").read_text())["wall_s"]
     else:
@@ -78,10 +92,14 @@ def main() -> None:
         if args.algo in NOISE_STD:
             n = env.action_space.shape[-1]
             kwargs["action_noise"] = NormalActionNoise(np.zeros(n), NOISE_STD[args.algo] * np.ones(n))
+        if args.algo == "ppo":
+            kwargs["policy_kwargs"] = dict(log_std_init=-2, ortho_init=False, activation_fn=torch.nn.ReLU,
+                                           net_arch=dict(pi=[256, 256], vf=[256, 256]))
         model = algo_class("MlpPolicy", env, seed=args.seed, device="cpu", verbose=0, **kwargs)
         done, wall = 0, 0.0
         (args.out / "run.json").write_text(json.dumps({
             "algo": args.algo, "env": args.env_id, "seed": args.seed, "kwargs": ZOO[args.algo],
+            "vecnormalize": args.algo in NORMALIZE,
             "noise_std": NOISE_STD.get(args.algo), "steps": args.steps,
             "stable_baselines3": stable_baselines3.__version__, "torch": torch.__version__,
             "gymnasium": gym.__version__, "python": platform.python_version()}, indent=2))
@@ -91,7 +109,8 @@ def main() -> None:
         model.learn(chunk, reset_num_timesteps=False)
         wall += time.perf_counter() - start
         done = model.num_timesteps
-        returns = evaluate(model, args.env_id, args.seed, args.eval_episodes)
+        returns = evaluate(model, args.env_id, args.seed, args.eval_episodes,
+                           normalize=env if args.algo in NORMALIZE else None)
         with open(args.out / "curve.jsonl", "a") as f:
             f.write(json.dumps({"steps": done, "mean": float(np.mean(returns)), "std": float(np.std(returns)),
                                 "returns": returns, "train_wall_s": round(wall, 1)}) + "\n")
@@ -99,7 +118,10 @@ def main() -> None:
               flush=True)
         if done % args.checkpoint_every == 0 or done >= args.steps:
             model.save(ckpt)
-            model.save_replay_buffer(args.out / "replay_buffer.pkl")
+            if args.algo == "ppo":
+                env.save(str(args.out / "vecnormalize.pkl"))
+            else:
+                model.save_replay_buffer(args.out / "replay_buffer.pkl")
             (args.out / "progress.json").write_text(json.dumps({"steps": done, "wall_s": wall}))
 
 

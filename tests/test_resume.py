@@ -152,6 +152,11 @@ def test_checkpoint_restores_every_part_of_the_training_state(tmp_path):
     ["algo=td3", "env=hopper", "trainer.iterations=120", "algo.init_random_frames=40", "algo.batch_size=16",
      "algo.buffer_size=1000", "algo.actor.num_cells=[16]", "algo.critic.num_cells=[16]", "trainer.eval_episodes=2",
      "trainer.final_eval_episodes=2", "trainer.validation_episodes=2", "env.max_episode_steps=100"],
+    # running observation and reward statistics (and each copy's discounted return) resume too
+    ["algo=ppo", "env=hopper", "trainer.iterations=120", "env.num_envs=2", "algo.num_steps=8", "algo.batch_size=4",
+     "algo.num_epochs=2", "algo.actor.num_cells=[16]", "algo.critic.num_cells=[16]", "env.max_episode_steps=50",
+     "env.running_norm.observation=true", "env.running_norm.reward=true", "trainer.eval_episodes=2",
+     "trainer.final_eval_episodes=2", "trainer.validation_episodes=2"],
 ])
 def test_resumed_run_ends_exactly_like_an_uninterrupted_one(tmp_path, overrides):
     """Interrupted after its first checkpoint and resumed, a single-process run ends with the same
@@ -176,6 +181,9 @@ def test_resumed_run_ends_exactly_like_an_uninterrupted_one(tmp_path, overrides)
     a = load_checkpoint(tmp_path / "whole" / "checkpoints" / last)["agent"]["loss"]
     b = load_checkpoint(tmp_path / "cut" / "checkpoints" / last)["agent"]["loss"]
     assert all(torch.equal(a[k], b[k]) for k in a)
+    norms = [load_checkpoint(tmp_path / d / "checkpoints" / last)["agent"].get("running_norm") for d in ("whole", "cut")]
+    assert (norms[0] is None) == (norms[1] is None)
+    assert norms[0] is None or all(torch.equal(norms[0][k], norms[1][k]) for k in norms[0])
     drop = ("wall_time_s", "iterations_per_s")
     rows = [[{k: v for k, v in r.items() if k not in drop} for r in read_metrics(tmp_path / d / "metrics.csv")]
             for d in ("whole", "cut")]

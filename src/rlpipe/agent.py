@@ -70,6 +70,9 @@ class Agent:
     # Set by the trainer (rlpipe/observation_stats.py): each member's frozen observation statistics,
     # {"loc", "scale"} [K, D], which `env_transforms` then normalises by; None without.
     observation_stats: dict[str, torch.Tensor] | None = None
+    # Set by the trainer (rlpipe/running_norm.py, `env.running_norm`): each member's running
+    # observation and return statistics, which the training env updates; None without.
+    running_norm: Any = None
 
     def __post_init__(self):
         if self.policy_delay > 1 and self.critic_loss is None:
@@ -118,6 +121,7 @@ class Agent:
             "replay_buffer": self.replay_buffer.state_dict() if self.replay_buffer is not None else None,
             "target_updater_counter": getattr(self.target_updater, "counter", None),
             "observation_stats": self.observation_stats,  # frozen: restored by the trainer (resume)
+            "running_norm": self.running_norm.state_dict() if self.running_norm is not None else None,  # likewise
             "gradient_steps": self.gradient_steps,
             "loss_terms": dict(self.loss_terms),
         }

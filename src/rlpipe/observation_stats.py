@@ -19,6 +19,7 @@ import torch
 from omegaconf import DictConfig
 from torchrl.envs import ObservationNorm, Transform
 
+from rlpipe import running_norm
 from rlpipe.agent import Agent
 
 MIN_SCALE = 1e-2  # an observation a random policy never moves (e.g. a constant) is centred, not blown up
@@ -26,15 +27,22 @@ MIN_SCALE = 1e-2  # an observation a random policy never moves (e.g. a constant)
 
 class MemberObservationNorm(ObservationNorm):
     """`ObservationNorm` with one (loc, scale) per member, [K, D]: the env's copies are member-major,
-    so its observations (and the observation spec's bounds) are read as [K, copies, D]."""
+    so its observations (and the observation spec's bounds) are read as [K, copies, D]. `clip`
+    ([K, 1], or None): the normalised values are clipped to +-clip (running statistics', frozen:
+    rlpipe/running_norm.py)."""
 
-    def __init__(self, loc: torch.Tensor, scale: torch.Tensor):
+    def __init__(self, loc: torch.Tensor, scale: torch.Tensor, clip: torch.Tensor | None = None):
         super().__init__(loc=loc, scale=scale, in_keys=["observation"], standard_normal=True)
+        self.clip = clip
 
     def _apply_transform(self, obs: torch.Tensor) -> torch.Tensor:
         members, size = self.loc.shape
         x = obs.reshape(members, -1, size)
-        return ((x - self.loc.to(x)[:, None]) / self.scale.to(x)[:, None]).reshape(obs.shape)
+        y = (x - self.loc.to(x)[:, None]) / self.scale.to(x)[:, None]
+        if self.clip is not None:
+            bound = self.clip.to(x)[:, None]
+            y = torch.maximum(torch.minimum(y, bound), -bound)
+        return y.reshape(obs.shape)
 
 
 def measure(env_cfg: DictConfig, seeds: list[int], steps: int) -> dict[str, torch.Tensor]:
@@ -63,8 +71,9 @@ def measure(env_cfg: DictConfig, seeds: list[int], steps: int) -> dict[str, torc
     return {"loc": obs.mean(1).float(), "scale": obs.std(1).clamp_min(MIN_SCALE).float()}
 
 
-def _transforms(loc: torch.Tensor, scale: torch.Tensor, algorithm: Callable | None) -> list[Transform]:
-    return [MemberObservationNorm(loc, scale), *(algorithm() if algorithm is not None else [])]
+def _transforms(loc: torch.Tensor, scale: torch.Tensor, clip: torch.Tensor | None,
+                algorithm: Callable | None) -> list[Transform]:
+    return [MemberObservationNorm(loc, scale, clip), *(algorithm() if algorithm is not None else [])]
 
 
 def attach(agent: Agent, stats: dict[str, torch.Tensor]) -> None:
@@ -72,19 +81,23 @@ def attach(agent: Agent, stats: dict[str, torch.Tensor]) -> None:
     for one member) first, then gets what the algorithm's policy needs (`Agent.env_transforms`)."""
     stats = {key: value.reshape(agent.members, -1).clone() for key, value in stats.items()}
     agent.observation_stats = stats
-    agent.env_transforms = partial(_transforms, stats["loc"], stats["scale"], agent.env_transforms)
+    agent.env_transforms = partial(_transforms, stats["loc"], stats["scale"], stats.get("clip"), agent.env_transforms)
 
 
 def member_transforms(agent: Agent, k: int) -> Callable[[], list[Transform]] | None:
     """`Agent.env_transforms` for an env of member k's alone (a video of one member)."""
+    if agent.running_norm is not None:
+        return running_norm.member_transforms(agent, k)
     if agent.observation_stats is None:
         return agent.env_transforms
-    loc, scale, algorithm = agent.env_transforms.args
-    return partial(_transforms, loc[k:k + 1], scale[k:k + 1], algorithm)
+    loc, scale, clip, algorithm = agent.env_transforms.args
+    return partial(_transforms, loc[k:k + 1], scale[k:k + 1], None if clip is None else clip[k:k + 1], algorithm)
 
 
 def member_stats(agent: Agent, k: int) -> dict[str, torch.Tensor] | None:
     """Member k's statistics ([D] each), as a one-seed run saves them; None without."""
+    if agent.running_norm is not None:
+        return agent.running_norm.frozen_stats(agent.running_norm.snapshot(k))
     if agent.observation_stats is None:
         return None
     return {key: value[k].clone() for key, value in agent.observation_stats.items()}

@@ -32,17 +32,18 @@ class GaussianHeads(nn.Module):
     The tanh is mapped onto the action bounds (the report's LunarLander has [-1, 1], where this is
     the identity; Pendulum's torque is [-2, 2], which a bare tanh mean could only half reach).
     `min_scale` keeps the density finite where softplus underflows. `scale="parameter"`: SB3's
-    state-independent scale instead, exp of a learned log-scale per action dimension (starting at 1)."""
+    state-independent scale instead, exp of a learned log-scale per action dimension (starting at
+    `log_scale_init`, SB3's log_std_init: 0, a scale of 1)."""
 
     def __init__(self, in_features: int, action_dim: int, min_scale: float, low=None, high=None,
-                 scale: str = "state"):
+                 scale: str = "state", log_scale_init: float = 0.0):
         super().__init__()
         self.loc = nn.Linear(in_features, action_dim)
         self.state_scale = scale == "state"
         if self.state_scale:
             self.scale = nn.Linear(in_features, action_dim)
         else:
-            self.log_scale = nn.Parameter(torch.zeros(action_dim))
+            self.log_scale = nn.Parameter(torch.full((action_dim,), float(log_scale_init)))
         self.min_scale = min_scale
         low = -torch.ones(action_dim) if low is None else torch.as_tensor(low, dtype=torch.float32)
         high = torch.ones(action_dim) if high is None else torch.as_tensor(high, dtype=torch.float32)
@@ -110,7 +111,7 @@ def make_actor(cfg: DictConfig, env: EnvBase) -> ProbabilisticActor:
         return ProbabilisticActor(TensorDictSequential(body, head), in_keys=["logits"], spec=spec, return_log_prob=True,
                                   distribution_class=OneHotCategorical if one_hot else Categorical)
     heads = GaussianHeads(width, spec.shape[-1], cfg.min_scale, spec.space.low, spec.space.high,
-                          cfg.get("scale", "state"))
+                          cfg.get("scale", "state"), cfg.get("log_scale_init", 0.0))
     head = TensorDictModule(heads, ["features"], ["loc", "scale"])
     return ProbabilisticActor(TensorDictSequential(body, head), in_keys=["loc", "scale"], spec=spec,
                               distribution_class=IndependentNormal, return_log_prob=True)

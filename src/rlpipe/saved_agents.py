@@ -13,7 +13,7 @@ from pathlib import Path
 
 from omegaconf import DictConfig
 
-from rlpipe import observation_stats
+from rlpipe import observation_stats, running_norm
 from rlpipe.agent import Agent
 from rlpipe.algos import make_agent
 from rlpipe.config import saved_config
@@ -122,6 +122,8 @@ def load_agent(run: str | None = None, pretrained: str | None = None, checkpoint
         raise AgentLoadError(f"{path} does not fit the networks of {config_dir}/config.yaml "
                              f"({str(err).splitlines()[0]})") from None
     stats = state["agent"].get("observation_stats") if "agent" in state else state.get("observation_stats")
+    if stats is None and "agent" in state:  # a training checkpoint's running statistics, as they stood
+        stats = running_norm.checkpoint_stats(cfg, state["agent"], 0)
     if stats is not None:  # the policy reads its observations normalised as in training
         observation_stats.attach(agent, stats)
     return SavedAgent(cfg, agent, path, state.get("iteration"))
@@ -186,4 +188,5 @@ def member_slice(state: dict, cfg: DictConfig, member_dir: Path, path: Path) -> 
     stats = state["agent"].get("observation_stats")
     return {"policy": member_state_dict(run_agent.policy, k), "algo": state["algo"], "env": state["env"],
             "iteration": state["iteration"],
-            "observation_stats": None if stats is None else {key: v[k].clone() for key, v in stats.items()}}
+            "observation_stats": running_norm.checkpoint_stats(run_cfg, state["agent"], k) if stats is None
+            else {key: v[k].clone() for key, v in stats.items()}}

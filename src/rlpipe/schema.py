@@ -159,6 +159,29 @@ def gymnasium_id_check(name: str, key: str) -> None:
 
 
 @dataclass
+class RunningNormConfig(Checked):  # rlpipe/running_norm.py: SB3's VecNormalize, one statistic per member
+    observation: bool = False  # observations by their running mean and std
+    reward: bool = False  # rewards by the running std of each copy's discounted return
+    gamma: float | None = setting(None, nullable(within(0, 1, "(]")))  # that return's discount; null: algo.gamma
+    clip_observation: float = setting(10.0, above(0))
+    clip_reward: float = setting(10.0, above(0))
+    epsilon: float = setting(1e-8, above(0))
+
+    def rules(self, root: Any, prefix: str) -> None:
+        if not (self.observation or self.reward):
+            return
+        on = f"{prefix}observation/reward=true"
+        # A replay buffer would keep observations and rewards scaled by statistics long gone (SB3
+        # stores raw ones and normalises each draw); the on-policy batches are used once, fresh.
+        need(root.algo.name in ("a2c", "ppo"), "algo", root.algo.name, f"a2c or ppo with {on} (on-policy batches)")
+        workers = int(root.collector.get("num_workers", 1))
+        need(workers == 1, "collector.num_workers", workers,
+             f"1 with {on}: the statistics live in this process, and worker processes step their own envs")
+        need(root.env.observation_stats_steps == 0 or not self.observation, "env.observation_stats_steps",
+             root.env.observation_stats_steps, f"0 with {prefix}observation=true (one observation normalisation)")
+
+
+@dataclass
 class EnvConfig(Checked):  # rlpipe/envs.py; conf/env/<name>.yaml set what differs
     name: str = MISSING  # the Gymnasium id
     backend: str = setting("gymnasium", one_of("torch", "gymnasium"))  # torch: rlpipe/torch_envs.py TORCH_ENVS
@@ -168,6 +191,7 @@ class EnvConfig(Checked):  # rlpipe/envs.py; conf/env/<name>.yaml set what diffe
     truncation_is_terminal: bool = False  # true: time-limit ends count as terminal in training (TF-Agents')
     normalize_observations: bool = False  # observation bounds mapped onto [-1, 1]
     observation_stats_steps: int = setting(0, count(0, "0: off"))  # random steps per copy: mean/std normalise
+    running_norm: RunningNormConfig = nested(RunningNormConfig)
     reward_shaping: Any = None  # a training-env Transform to instantiate (`_target_` and its arguments), or null
     plot_ylim: list[float] | None = None  # the training curve's y range
     success: Any = None  # evaluation success: terminated | truncated | a minimum return
@@ -309,6 +333,7 @@ class ActorConfig(Checked):
     activation: str = setting("relu", ACTIVATION)
     # Gaussian scale: state (a softplus head) | parameter (state-independent, exp of a learned log: SB3's)
     scale: str = setting("state", one_of("state", "parameter"))
+    log_scale_init: float = 0.0  # scale=parameter: the log-scale's start (SB3's log_std_init)
 
 
 @dataclass

@@ -17,7 +17,7 @@ import numpy as np
 import torch
 from omegaconf import DictConfig
 
-from rlpipe import observation_stats
+from rlpipe import observation_stats, running_norm
 from rlpipe.envs import make_env
 from rlpipe.evaluation import episode_returns, episode_std
 from rlpipe.members import load_member_state_dict, member_state_dict
@@ -29,7 +29,7 @@ if TYPE_CHECKING:
     from rlpipe.trainer import Run
 
 
-def validate(run: Run, last_policies: list[dict], mean_returns: Callable[[], torch.Tensor],
+def validate(run: Run, last_policies: list[dict], last_stats: list[dict], mean_returns: Callable[[], torch.Tensor],
              load: Callable[[list[dict]], None]) -> list[list[dict]]:
     """`trainer.final_policy=validated`: each member's candidates (its best few periodic evaluations'
     weights, and its last weights), each re-evaluated on the same `validation_episodes` episodes of
@@ -37,16 +37,25 @@ def validate(run: Run, last_policies: list[dict], mean_returns: Callable[[], tor
     maximum over ~150 ten-episode evaluations is mostly luck; on 50 fresh episodes the luck is
     small. Returns every member's candidates with their validation mean."""
     options = [[*m.candidates, {"eval_return_mean": run.eval_mean[k].item(), "iteration": run.iteration,
-                                "policy": last_policies[k], "networks": run.agent.member_networks(k), "last": True}]
+                                "policy": last_policies[k], "networks": run.agent.member_networks(k), "last": True,
+                                **last_stats[k]}]
                for k, m in enumerate(run.members)]
     # Candidate j of every member at once; a member with fewer candidates repeats its last.
     for j in range(max(len(o) for o in options)):
-        load([o[min(j, len(o) - 1)]["policy"] for o in options])
+        load([o[min(j, len(o) - 1)] for o in options])
         means = mean_returns().tolist()
         for k, o in enumerate(options):
             if j < len(o):
                 o[j]["validation_return_mean"] = means[k]
     return options
+
+
+def saved_stats(agent, k: int, candidate: dict) -> dict | None:
+    """The frozen observation statistics member k's candidate policy reads through: under running
+    statistics, those it was evaluated with (rlpipe/running_norm.py); else the run's (None without)."""
+    if candidate.get("running_norm") is not None:
+        return agent.running_norm.frozen_stats(candidate["running_norm"])
+    return observation_stats.member_stats(agent, k)
 
 
 def save_policy(path: Path, candidate: dict, cfg: DictConfig, stats: dict | None) -> None:
@@ -76,24 +85,27 @@ def finish(run: Run) -> dict:
         return [{"mean": x.mean().item(), "std": episode_std(x).item(), "min": x.min().item(), "max": x.max().item()}
                 for x in returns("test", t.final_eval_episodes)]
 
-    def load(policies: list[dict]) -> None:
-        for k, policy in enumerate(policies):
-            load_member_state_dict(agent.policy, k, policy)
+    def load(candidates: list[dict]) -> None:  # each member's candidate weights (and statistics)
+        for k, c in enumerate(candidates):
+            load_member_state_dict(agent.policy, k, c["policy"])
+        running_norm.load_candidates(agent, candidates)
 
     last_policies = [member_state_dict(agent.policy, k) for k in range(k_members)]
+    last_stats = [running_norm.candidate_snapshot(agent, k) for k in range(k_members)]
     last = final_returns()
     for k, m in enumerate(run.members):
-        save_policy(m.dir / "best_policy.pt", m.best, cfg, observation_stats.member_stats(agent, k))
-    load([m.best["policy"] for m in run.members])
+        save_policy(m.dir / "best_policy.pt", m.best, cfg, saved_stats(agent, k, m.best))
+    load([m.best for m in run.members])
     best_eval = final_returns()
     validation = validated = chosen = None
     if t.final_policy == "validated":
-        validation = validate(run, last_policies, lambda: returns("validation", t.validation_episodes).mean(1), load)
+        validation = validate(run, last_policies, last_stats,
+                              lambda: returns("validation", t.validation_episodes).mean(1), load)
         chosen = [max(v, key=lambda c: c["validation_return_mean"]) for v in validation]
-        load([c["policy"] for c in chosen])
+        load(chosen)
         validated = final_returns()
         for k, (m, c) in enumerate(zip(run.members, chosen, strict=True)):
-            save_policy(m.dir / "validated_policy.pt", c, cfg, observation_stats.member_stats(agent, k))
+            save_policy(m.dir / "validated_policy.pt", c, cfg, saved_stats(agent, k, c))
     returns_of = {"last": last, "best_eval": best_eval, "validated": validated}
     chosen_of = None if validation is None else (validation, chosen)
     return write_summaries(run, train_time, returns_of, chosen_of)
@@ -119,7 +131,7 @@ def write_summaries(run: Run, train_time: float, returns_of: dict[str, list | No
             "best_eval_iteration": m.best["iteration"], "best_eval_return_mean": m.best["eval_return_mean"],
             **({} if validation is None else {
                 "validated_policy_return": validated[k], "validated_iteration": chosen[k]["iteration"],
-                "validation": [{key: v for key, v in c.items() if key not in ("policy", "networks")}
+                "validation": [{key: v for key, v in c.items() if key not in ("policy", "networks", "running_norm")}
                                for c in validation[k]]}),
             "random_policy_return": run.random_return[k], "last_eval_return_mean": run.eval_mean[k].item(),
             "wall_time_s": train_time, "iterations_per_s": run.iteration / train_time,

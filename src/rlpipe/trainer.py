@@ -30,11 +30,11 @@ from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf
 from tqdm import tqdm
 
-from rlpipe import observation_stats, run_directory, trackers
+from rlpipe import observation_stats, run_directory, running_norm, trackers
 from rlpipe.agent import Agent
 from rlpipe.algos import make_agent
 from rlpipe.config import check_config, compile_options
-from rlpipe.envs import make_env
+from rlpipe.envs import make_env, observation_size
 from rlpipe.errors import CollectorFailed, ConfigError, TrainingDiverged, TrainingInterrupted, TrainingStopped
 from rlpipe.evaluation import episode_returns, episode_std, random_policy
 from rlpipe.members import member_state_dict, workers_to_member_major
@@ -154,7 +154,8 @@ class Run:
             if len(member.candidates) < keep or mean > member.candidates[-1]["eval_return_mean"]:
                 member.candidates.append({"eval_return_mean": mean, "iteration": self.iteration,  # small copies
                                           "policy": member_state_dict(self.agent.policy, k),
-                                          "networks": self.agent.member_networks(k)})
+                                          "networks": self.agent.member_networks(k),
+                                          **running_norm.candidate_snapshot(self.agent, k)})
                 # stable: of equal evaluations the earlier stays ahead (the first maximum is the best)
                 member.candidates = sorted(member.candidates, key=lambda c: -c["eval_return_mean"])[:keep]
         if self.on_evaluate is not None and self.on_evaluate(self.iteration, self.eval_mean.tolist()):
@@ -263,6 +264,7 @@ def build_agent(cfg: DictConfig, spec_env, seeds: list[int], iterations: int, re
     agent: Agent = make_agent(cfg.algo, spec_env, iterations=iterations,
                                                 seeds=seeds if len(seeds) > 1 else None,
                                                 device=cfg.get("device", "cpu"))
+    size = observation_size(spec_env)
     spec_env.close()
     stats = None
     if resumed is not None:
@@ -273,7 +275,15 @@ def build_agent(cfg: DictConfig, spec_env, seeds: list[int], iterations: int, re
     if stats is None and cfg.env.get("observation_stats_steps", 0) > 0:
         stats = observation_stats.measure(cfg.env, seeds, cfg.env.observation_stats_steps)
     if stats is not None:  # a transferred policy keeps the normalisation it was trained with
+        if cfg.env.get("running_norm", {}).get("observation", False):
+            raise ConfigError("init_from an agent with observation statistics and env.running_norm.observation=true: "
+                              "its statistics hold no count to run on from; start without init_from")
         observation_stats.attach(agent, stats)
+    norm = running_norm.from_config(cfg, len(seeds), size)
+    if norm is not None:
+        if resumed is not None:
+            norm.load_state_dict(resumed["agent"]["running_norm"])
+        running_norm.attach(agent, norm)
     return agent
 
 
@@ -284,7 +294,7 @@ def build_collector(cfg: DictConfig, agent: Agent, seeds: list[int], iterations:
     num_workers = cfg.collector.get("num_workers", 1)
     train_seeds = purpose_seeds(seeds, "train")
     env_factories = [partial(make_env, cfg.env, train=True, seed=[s + w * cfg.env.num_envs for s in train_seeds],
-                             policy_transforms=agent.env_transforms, device=cfg.get("device", "cpu"))
+                             policy_transforms=running_norm.training_transforms(agent), device=cfg.get("device", "cpu"))
                      for w in range(num_workers)]
     frames_per_batch = agent.frames_per_batch * num_workers
     postproc = agent.postproc
