@@ -15,10 +15,13 @@ statistics as they stand (frozen), and see the true reward. A periodic evaluatio
 weights keep the statistics they were evaluated with (`snapshot`), and `best_policy.pt` saves those
 as the frozen `observation_stats` every loader already reads (rlpipe/observation_stats.py).
 
-TorchRL's `VecNorm` (and `VecNormV2`) fall short here in three ways: one statistic over the whole
-batch, so members would mix; an exponential decay (0.9999 by default) instead of a count; and its
-reward normalisation divides the reward by the reward's own std, not the discounted return's, which
-is not what the recipes use.
+TorchRL's `VecNorm` (VecNormV2 in torchrl 0.14) falls short here, measured on Hopper-v5 with 2
+members x 2 copies and 2,000 random steps (`python benchmarks/vecnorm_members.py`): it keeps one
+statistic per env copy ([4, 11]), not per member, so a member's copies normalise differently and an
+evaluation env with another copy count has none to use; and its exponential moving average (decay
+0.9999, no bias correction) starts from 0, so after 2,000 steps its mean torso height was 0.254
+where the copies' true mean (and this module's) was 1.222. Its reward normalisation divides by the
+reward's own std, not the discounted return's, which is not what the recipes use.
 """
 
 from __future__ import annotations
