@@ -32,6 +32,9 @@ def main() -> None:
     parser.add_argument("name")
     parser.add_argument("run", type=Path)
     parser.add_argument("--episodes", type=int, default=100)
+    parser.add_argument("--seed", type=int, default=None,
+                        help="episode i seeded seed + i (default: the run's seed + 2, its own test episodes); "
+                             "e.g. 1000: seeds no training, evaluation or validation episode of the run used")
     args = parser.parse_args()
     dest = PRETRAINED_DIR / args.name
     dest.mkdir(parents=True, exist_ok=True)
@@ -45,8 +48,9 @@ def main() -> None:
                                and g.get("kwargs") == cfg.env.get("kwargs"))
     (dest / "config.yaml").write_text(OmegaConf.to_yaml(cfg))
     with initialize_config_dir(config_dir=str(ROOT / "conf"), version_base="1.3"):
+        seed = [] if args.seed is None else [f"seed={args.seed}"]
         report = evaluate(compose("evaluate", overrides=[f"pretrained={args.name}", f"episodes={args.episodes}",
-                                                         f"out={dest}"]))
+                                                         f"out={dest}", *seed]))
     Path(report["path"]).rename(dest / "eval.json")
     saved = load_agent(pretrained=args.name)  # the shipped files, as users load them (evaluate did too)
     preview = record_episodes(saved.cfg.env, saved.agent.policy, ROOT / "docs" / "media" / args.name, episodes=1,

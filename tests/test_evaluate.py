@@ -152,7 +152,7 @@ def test_plot_redraws_a_run_and_a_sweep(dqn_run, tmp_path):
 
 
 @pytest.mark.parametrize("name", ["dqn_mountaincar", "a2c_lunarlander_continuous", "a2c_cartpole", "sac_pendulum",
-                                  "ppo_lunarlander_continuous"])
+                                  "ppo_lunarlander_continuous", "sac_halfcheetah"])
 def test_shipped_agent_loads_and_beats_the_random_policy(name, tmp_path):
     assert name in pretrained_names()
     trained = evaluate(eval_config([f"pretrained={name}", "episodes=5", f"out={tmp_path}"]))

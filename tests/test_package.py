@@ -148,7 +148,8 @@ def test_each_shipped_agent_has_a_card_of_its_100_episode_evaluation(name):
     # The shipped eval.json's 100 episodes, re-measured by the script: this build's float32 maths ends a few of
     # ppo_lunarlander_continuous's episodes a few steps apart from the build that shipped it (261.32 +/- 21.14
     # against 261.33 +/- 21.15); the other five gave the same two decimals.
-    assert "over 100 deterministic episodes, seeds 2-101" in card.text
+    seeds = shipped_eval["episode_seeds"]  # 2-101, or for sac_halfcheetah 1000-1099 (seeds it never trained on)
+    assert f"over 100 deterministic episodes, seeds {seeds[0]}-{seeds[-1]}" in card.text
     mean, std = (float(x) for x in result.metric_value.split(" +/- "))
     assert mean == pytest.approx(shipped_eval["mean"], abs=0.02) and std == pytest.approx(shipped_eval["std"], abs=0.02)
     assert f"pretrained={name}" in card.text and "/work/" not in card.text and "/tmp/" not in card.text
