@@ -181,7 +181,8 @@ def test_resumed_run_ends_exactly_like_an_uninterrupted_one(tmp_path, overrides)
     a = load_checkpoint(tmp_path / "whole" / "checkpoints" / last)["agent"]["loss"]
     b = load_checkpoint(tmp_path / "cut" / "checkpoints" / last)["agent"]["loss"]
     assert all(torch.equal(a[k], b[k]) for k in a)
-    norms = [load_checkpoint(tmp_path / d / "checkpoints" / last)["agent"].get("running_norm") for d in ("whole", "cut")]
+    norms = [load_checkpoint(tmp_path / d / "checkpoints" / last)["agent"].get("running_norm")
+             for d in ("whole", "cut")]
     assert (norms[0] is None) == (norms[1] is None)
     assert norms[0] is None or all(torch.equal(norms[0][k], norms[1][k]) for k in norms[0])
     drop = ("wall_time_s", "iterations_per_s")
