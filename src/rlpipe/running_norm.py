@@ -73,11 +73,11 @@ class RunningNorm:
     def load_snapshot(self, k: int, snapshot: dict[str, torch.Tensor]) -> None:
         self.obs_mean[k], self.obs_var[k] = snapshot["obs_mean"], snapshot["obs_var"]
 
-    def frozen_stats(self, snapshot: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
-        """A snapshot as the frozen `observation_stats` saved agents carry ([D] each, float32)."""
-        if not self.observation:  # rewards alone: the policy reads raw observations
-            return {"loc": torch.zeros_like(snapshot["obs_mean"]).float(),
-                    "scale": torch.ones_like(snapshot["obs_var"]).float()}
+    def frozen_stats(self, snapshot: dict[str, torch.Tensor]) -> dict[str, torch.Tensor] | None:
+        """A snapshot as the frozen `observation_stats` saved agents carry ([D] each, float32); None
+        with rewards alone (the policy reads raw observations)."""
+        if not self.observation:
+            return None
         return {"loc": snapshot["obs_mean"].float(), "scale": (snapshot["obs_var"] + self.epsilon).sqrt().float(),
                 "clip": torch.tensor([self.clip_observation])}
 
@@ -162,7 +162,7 @@ def from_config(cfg: DictConfig, members: int, size: int) -> RunningNorm | None:
 
 def checkpoint_stats(cfg: DictConfig, agent_state: dict, k: int) -> dict[str, torch.Tensor] | None:
     """Member k's frozen observation statistics from a training checkpoint's agent state (None
-    without running statistics): what evaluating that checkpoint normalises by."""
+    without running observation statistics): what evaluating that checkpoint normalises by."""
     state = agent_state.get("running_norm")
     if state is None:
         return None
