@@ -37,14 +37,15 @@ NOISE_STD = {"td3": 0.1}  # Zoo's `noise_type: normal, noise_std: 0.1`: SB3 adds
 
 
 def evaluate(model, env_id: str, seed: int, episodes: int, env_kwargs: dict | None = None,
-             normalize=None) -> list[float]:
-    """Greedy returns of `episodes` episodes, episode i seeded seed + 2 + i (also sb3_reference.py's).
+             normalize=None, first_seed: int | None = None) -> list[float]:
+    """Greedy returns of `episodes` episodes, episode i seeded seed + 2 + i (also sb3_reference.py's), or
+    first_seed + i where given (the final evaluation's fresh seeds, as `evaluate.py seed=` seeds ours).
     `normalize`: the training VecNormalize, whose observation statistics the policy reads through
     (frozen: normalize_obs does not update them), on the true reward."""
     returns = []
     for i in range(episodes):
         env = gym.make(env_id, **(env_kwargs or {}))
-        obs, _ = env.reset(seed=seed + 2 + i)
+        obs, _ = env.reset(seed=(seed + 2 if first_seed is None else first_seed) + i)
         done, total = False, 0.0
         while not done:
             action, _ = model.predict(obs if normalize is None else normalize.normalize_obs(obs), deterministic=True)
@@ -66,7 +67,12 @@ def main() -> None:
     parser.add_argument("--checkpoint-every", type=int, default=100_000)
     parser.add_argument("--out", type=Path, required=True)
     parser.add_argument("--resume", action="store_true")
+    parser.add_argument("--final-episodes", type=int, default=100,
+                        help="greedy episodes of the last weights at the end, written to <out>/final.json")
+    parser.add_argument("--final-seed", type=int, default=10_000, help="the final episode i is seeded final-seed + i")
     args = parser.parse_args()
+    if args.env_id not in gym.registry:
+        parser.error(f"unknown env {args.env_id!r}: this script runs Gymnasium ids such as HalfCheetah-v5, Hopper-v5")
     torch.set_num_threads(1)
     import stable_baselines3
     from stable_baselines3 import PPO, SAC, TD3
@@ -86,7 +92,8 @@ def main() -> None:
         if args.algo != "ppo":
             model.load_replay_buffer(args.out / "replay_buffer.pkl")
         done = model.num_timesteps
-        wall = json.loads((args.out / "progress.json").read_text())["wall_s"]
+        progress = json.loads((args.out / "progress.json").read_text())
+        wall, cpu = progress["wall_s"], progress.get("cpu_s", 0.0)
     else:
         kwargs = dict(ZOO[args.algo])
         if args.algo in NOISE_STD:
@@ -96,7 +103,7 @@ def main() -> None:
             kwargs["policy_kwargs"] = dict(log_std_init=-2, ortho_init=False, activation_fn=torch.nn.ReLU,
                                            net_arch=dict(pi=[256, 256], vf=[256, 256]))
         model = algo_class("MlpPolicy", env, seed=args.seed, device="cpu", verbose=0, **kwargs)
-        done, wall = 0, 0.0
+        done, wall, cpu = 0, 0.0, 0.0
         (args.out / "run.json").write_text(json.dumps({
             "algo": args.algo, "env": args.env_id, "seed": args.seed, "kwargs": ZOO[args.algo],
             "vecnormalize": args.algo in NORMALIZE,
@@ -105,15 +112,16 @@ def main() -> None:
             "gymnasium": gym.__version__, "python": platform.python_version()}, indent=2))
     while done < args.steps:
         chunk = min(args.eval_every - done % args.eval_every, args.steps - done)
-        start = time.perf_counter()
+        start, start_cpu = time.perf_counter(), time.process_time()
         model.learn(chunk, reset_num_timesteps=False)
-        wall += time.perf_counter() - start
+        wall, cpu = wall + time.perf_counter() - start, cpu + time.process_time() - start_cpu
         done = model.num_timesteps
         returns = evaluate(model, args.env_id, args.seed, args.eval_episodes,
                            normalize=env if args.algo in NORMALIZE else None)
         with open(args.out / "curve.jsonl", "a") as f:
             f.write(json.dumps({"steps": done, "mean": float(np.mean(returns)), "std": float(np.std(returns)),
-                                "returns": returns, "train_wall_s": round(wall, 1)}) + "\n")
+                                "returns": returns, "train_wall_s": round(wall, 1),
+                                "train_cpu_s": round(cpu, 1)}) + "\n")
         print(f"{done:,} steps: {np.mean(returns):.1f} +- {np.std(returns):.1f} ({wall / 60:.1f} min training)",
               flush=True)
         if done % args.checkpoint_every == 0 or done >= args.steps:
@@ -122,7 +130,17 @@ def main() -> None:
                 env.save(str(args.out / "vecnormalize.pkl"))
             else:
                 model.save_replay_buffer(args.out / "replay_buffer.pkl")
-            (args.out / "progress.json").write_text(json.dumps({"steps": done, "wall_s": wall}))
+            (args.out / "progress.json").write_text(json.dumps({"steps": done, "wall_s": wall, "cpu_s": cpu}))
+    if args.final_episodes and not (args.out / "final.json").is_file():
+        returns = evaluate(model, args.env_id, args.seed, args.final_episodes, first_seed=args.final_seed,
+                           normalize=env if args.algo in NORMALIZE else None)
+        (args.out / "final.json").write_text(json.dumps({
+            "steps": done, "weights": "last", "episode_seeds": [args.final_seed, args.final_seed + args.final_episodes - 1],
+            "mean": float(np.mean(returns)), "std": float(np.std(returns)), "p5": float(np.percentile(returns, 5)),
+            "min": float(np.min(returns)), "returns": returns, "train_wall_s": round(wall, 1),
+            "train_cpu_s": round(cpu, 1)}, indent=2))
+        print(f"final, {args.final_episodes} episodes from seed {args.final_seed}: "
+              f"{np.mean(returns):.1f} +- {np.std(returns):.1f}", flush=True)
 
 
 if __name__ == "__main__":

@@ -10,8 +10,8 @@ defaults:
 num_seeds: 2
 trainer:
   iterations: 120        # 120 x 8 copies x 32 steps = 30.7k frames per member: where recipes differ
-  eval_every: 10
-  checkpoint_every: 40
+  eval_every: 10         # the pruner's evaluations: 12 a trial
+  checkpoint_every: 40   # a pruned or crashed trial loses at most 40 iterations
   compile: false         # a trial is short: compiling the update (~20 s) would cost more than it saves
 
 search:

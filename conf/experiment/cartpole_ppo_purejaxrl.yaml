@@ -12,26 +12,26 @@ defaults:
   - override /collector: rollout   # the compiled step loop (rlpipe/rollout.py); collector=sync: TorchRL's
 
 env:
-  num_envs: 4
+  num_envs: 4           # PureJaxRL's NUM_ENVS
 
 trainer:
   iterations: 976       # 976 x 4 x 128 = 499.7k frames per member
   eval_every: 61        # 16 evaluations
-  log_every: 61
-  checkpoint_every: 244
+  log_every: 61         # a row at each evaluation
+  checkpoint_every: 244 # 4 checkpoints a run
 
 algo:
-  num_steps: 128
+  num_steps: 128        # PureJaxRL's NUM_STEPS
   batch_size: 128       # 4 minibatches of the 512 frames
-  num_epochs: 4
-  gamma: 0.99
-  gae_lambda: 0.95
+  num_epochs: 4         # UPDATE_EPOCHS
+  gamma: 0.99           # GAMMA
+  gae_lambda: 0.95      # GAE_LAMBDA
   clip_end_factor: 1.0   # not annealed (tuned/ppo_cartpole.yaml anneals it)
   clip_value: 0.2
   entropy_coef: 0.01
   critic_coef: 0.25
   init: orthogonal
   actor:
-    lr: 2.5e-4
+    lr: 2.5e-4          # LR, one optimizer for both
   critic:
-    lr: 2.5e-4
+    lr: 2.5e-4          # LR

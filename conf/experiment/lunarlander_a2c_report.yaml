@@ -22,17 +22,17 @@ env:
 trainer:
   iterations: 6000      # coordinator.train(num_updates=6000): 6000 x 12 x 32 = 2.3M frames
   eval_every: 200
-  log_every: 200
+  log_every: 200        # a row at each evaluation
   final_policy: last    # the report keeps its last weights
 
 algo:
-  num_steps: 32
+  num_steps: 32         # the report's num_steps
   gae_lambda: 1.0       # compute_discounted_cum_return: plain discounted returns, advantage = G - V(s)
   bootstrap: last_state # the code bootstraps with critic(states[-1]), the last state acted in, not the next one
   entropy_coef: 0.01    # ENTROPY_COEF is never given a value in the report: A2CLoss's default
   max_grad_norm: null   # apply_gradients on the raw mean gradients
-  lr_end_factor: 1.0
+  lr_end_factor: 1.0    # the report's learning rates are constant
   actor:
-    lr: 5.0e-5
+    lr: 5.0e-5          # the report's actor_lr
   critic:
-    lr: 1.0e-2
+    lr: 1.0e-2          # the report's critic_lr

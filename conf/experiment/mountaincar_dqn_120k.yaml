@@ -14,7 +14,7 @@ defaults:
   - override /env: mountaincar
 
 env:
-  normalize_observations: true
+  normalize_observations: true   # Zoo's recipe reads observations in [-1, 1] (tuned/ feeds the tutorial's raw ones)
   truncation_is_terminal: false  # a time-limit end bootstraps (SB3 handles timeouts so)
 
 trainer:
@@ -29,7 +29,7 @@ algo:                 # a constant lr and no double DQN (Zoo's) come from tuned/
   buffer_size: 10000
   init_random_frames: 1000
   lr: 4.0e-3
-  gamma: 0.98
+  gamma: 0.98           # Zoo's (tuned/'s 1.0 is the tutorial's)
   n_steps: 3
   loss_function: smooth_l1
   max_grad_norm: 10.0
@@ -38,7 +38,7 @@ algo:                 # a constant lr and no double DQN (Zoo's) come from tuned/
   exploration:
     eps_end: 0.07
     annealing_steps: 12000  # gradient steps: 6000 iterations, 24,000 env steps (Zoo's 0.2 of 120k)
-    base_epsilon: 0.0
+    base_epsilon: 0.0       # Zoo's epsilon ends at eps_end (tuned/'s 0.1 floor is the tutorial's)
   q_network:
     num_cells: [256, 256]
     init: torch_default

@@ -13,7 +13,7 @@
 #   trainer.iterations (the issue's curve: as far as fits) and resume it.
 # The replay stores each frame once (rlpipe/frame_replay.py): ~7.1 GB for the 1M transitions.
 env:
-  num_envs: 1
+  num_envs: 1              # CleanRL's one env (env/atari.yaml's 8 copies are PPO's layout)
 trainer:
   iterations: 2500000
   eval_every: 25000        # 100,000 agent steps; whole games

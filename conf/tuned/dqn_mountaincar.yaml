@@ -15,4 +15,4 @@ algo:
     base_epsilon: 0.1
 env:
   truncation_is_terminal: true
-  normalize_observations: false
+  normalize_observations: false  # the tutorial feeds raw observations (env/mountaincar.yaml maps them onto [-1, 1])
