@@ -18,8 +18,9 @@ from hydra import compose, initialize_config_dir
 from omegaconf import DictConfig, OmegaConf
 
 from conftest import CONF
-from rlpipe.config import KEYS_ADDED_SINCE, TRAINER_KEYS_ADDED_SINCE, saved_config
-from rlpipe.schema import ALGO_SCHEMAS, EnvConfig
+from rlpipe.algos import ALGORITHMS
+from rlpipe.config import TRAINER_KEYS_ADDED_SINCE, saved_config
+from rlpipe.schema import EnvConfig
 
 ABSENT = object()
 
@@ -80,7 +81,7 @@ def second_homes(conf: Path, name: str) -> list[str]:
     path, group = conf / name, name.split("/")[0]
     settings = leaves(body(path))
     if group == "algo":  # the algorithm's schema holds every default: anything set here is a second home
-        return [f"{name}: {k}={v!r} (schema: {schema_default(ALGO_SCHEMAS[path.stem], k)!r})"
+        return [f"{name}: {k}={v!r} (schema: {schema_default(ALGORITHMS[path.stem].config, k)!r})"
                 for k, v in settings.items()]
     if name == "config.yaml":  # Config and TrainerConfig hold them
         return [f"{name}: {k}={v!r}" for k, v in settings.items() if not k.startswith("hydra.")]
@@ -151,15 +152,15 @@ def test_a_default_set_twice_is_flagged(tmp_path, file, text, flagged):
 
 def test_keys_an_older_run_lacks_load_as_that_build_ran(tmp_path):
     """saved_config() fills keys added to the schema since a run was saved; where today's default is
-    not what the code did before the key existed, KEYS_ADDED_SINCE gives the old value."""
-    for algo, old in KEYS_ADDED_SINCE.items():
+    not what the code did before the key existed, the algorithm's spec gives the old value."""
+    for algo, old in ((name, spec.keys_added_since) for name, spec in ALGORITHMS.items() if spec.keys_added_since):
         cfg = OmegaConf.to_container(OmegaConf.load(CONF.parent / "tests/fixtures/pre_split/a2c/config.yaml"))
         cfg["algo"] = {"name": algo, "builder": f"rlpipe.algos.{algo}.make_agent"}  # saved before every other key
         (tmp_path / "config.yaml").write_text(OmegaConf.to_yaml(cfg))
         loaded = saved_config(tmp_path / "config.yaml")
         for key, value in old.items():
             assert OmegaConf.select(loaded, key) == value, (algo, key)
-        current = OmegaConf.structured(ALGO_SCHEMAS[algo])
+        current = OmegaConf.structured(ALGORITHMS[algo].config)
         for key in leaves(OmegaConf.to_container(current)):  # every other key: today's default
             if f"algo.{key}" not in old:
                 assert OmegaConf.select(loaded.algo, key) == OmegaConf.select(current, key), (algo, key)
@@ -168,12 +169,14 @@ def test_keys_an_older_run_lacks_load_as_that_build_ran(tmp_path):
             assert OmegaConf.select(loaded, key) == value, (algo, key)
 
 
-def test_every_algorithm_has_its_builder_and_its_config_class():
-    """The trainer's joint to the algorithms (rlpipe.algos.ALGORITHMS) and the config's
-    (schema.ALGO_SCHEMAS, conf/algo/<name>.yaml) name the same algorithms, each in its own module."""
-    from rlpipe.algos import ALGORITHMS
+def test_every_algorithm_is_one_package_with_its_builder_and_its_config_class():
+    """The registry (rlpipe.algos.ALGORITHMS) and conf/algo/ name the same algorithms; each spec's
+    config class and builder live in the algorithm's own package, at their old import paths too."""
+    import importlib
 
-    assert ALGORITHMS.keys() == ALGO_SCHEMAS.keys() == {p.stem for p in (CONF / "algo").glob("*.yaml")}
-    for name, make_agent in ALGORITHMS.items():
-        assert make_agent.__module__ == f"rlpipe.algos.{name}"
-        assert ALGO_SCHEMAS[name]().name == name
+    assert ALGORITHMS.keys() == {p.stem for p in (CONF / "algo").glob("*.yaml")}
+    for name, spec in ALGORITHMS.items():
+        package = importlib.import_module(f"rlpipe.algos.{name}")
+        assert spec.config.__module__ == f"rlpipe.algos.{name}.config" and spec.config().name == name
+        assert spec.builder_function().__module__ == f"rlpipe.algos.{name}.agent"
+        assert package.make_agent is spec.builder_function() and package.SPEC is spec

@@ -13,36 +13,20 @@ from typing import Any
 
 from omegaconf import DictConfig, OmegaConf
 
+from rlpipe.algos import ALGORITHMS, algorithm
 from rlpipe.errors import ConfigError
-from rlpipe.schema import (
-    ALGO_SCHEMAS,
-    Checked,
-    Config,
-    EnvConfig,
-    LoggerConfig,
-    TrainerConfig,
-    need,
-    nested_default,
-    one_of,
-)
+from rlpipe.schema import Config, EnvConfig, LoggerConfig, TrainerConfig
+from rlpipe.settings import Checked, need, nested_default
 
 # Runs saved by older builds lack the keys added to the schema since; saved_config() fills each with
 # its schema default, which for most keys is what the code did before the key existed (algo.n_steps=1,
-# a one-step target). Where the default is not, because it became the value conf/ gave (issue 33: the
-# schema is each key's one home), this table keeps the old value, so that an older run loads as it
-# trained. An entry per key whose default changed: the old build's dataclass default, per algorithm.
-KEYS_ADDED_SINCE: dict[str, dict[str, Any]] = {
-    "dqn": {"algo.lr_end_factor": 1.0, "algo.double_dqn": False},
-    "ppo": {"algo.actor.num_cells": [128, 64, 32], "algo.actor.lr": 5.0e-5, "algo.actor.activation": "relu",
-            "algo.critic.num_cells": [128, 64], "algo.critic.lr": 1.0e-2, "algo.critic.activation": "relu"},
-    "sac": {"algo.frames_per_batch": 1, "algo.updates_per_batch": 1},
-}
-# Likewise for the trainer's keys, whatever the algorithm.
+# a one-step target). Where the default is not, each algorithm's spec keeps the old value
+# (`AlgorithmSpec.keys_added_since`), and this table the trainer's, so that an older run loads as it trained.
 TRAINER_KEYS_ADDED_SINCE: dict[str, Any] = {"trainer.eval_seeds": "continued"}
 
 
 # Keys that runs saved by older builds hold and this build no longer has: dropped when they load.
-KEYS_REMOVED_SINCE = ("algo.builder",)  # the module function that built the agent: rlpipe.algos.ALGORITHMS now
+KEYS_REMOVED_SINCE = ("algo.builder",)  # the module function that built the agent: the registry's spec names it now
 
 
 def saved_config(path) -> DictConfig:
@@ -56,9 +40,9 @@ def saved_config(path) -> DictConfig:
             node.pop(leaf)
     name = OmegaConf.select(cfg, "algo.name")
     defaults = OmegaConf.create({"trainer": OmegaConf.to_container(OmegaConf.structured(TrainerConfig))})
-    if name in ALGO_SCHEMAS:
-        defaults.algo = OmegaConf.to_container(OmegaConf.structured(ALGO_SCHEMAS[name]))
-        for key, value in KEYS_ADDED_SINCE.get(name, {}).items():
+    if name in ALGORITHMS:
+        defaults.algo = OmegaConf.to_container(OmegaConf.structured(ALGORITHMS[name].config))
+        for key, value in ALGORITHMS[name].keys_added_since.items():
             OmegaConf.update(defaults, key, value, merge=False)
     for key, value in TRAINER_KEYS_ADDED_SINCE.items():
         OmegaConf.update(defaults, key, value, merge=False)
@@ -176,10 +160,7 @@ def check_config(cfg: DictConfig) -> None:
     ranges, then the rules between keys), then what depends on this machine: device, compile options
     and collector workers."""
     tree = OmegaConf.to_container(cfg, resolve=True)
-    name = tree.get("algo", {}).get("name")
-    if name not in ALGO_SCHEMAS:
-        need(False, "algo.name", name, one_of(*ALGO_SCHEMAS).allowed)
-    algo = ALGO_SCHEMAS[name]
+    algo = algorithm(tree.get("algo", {}).get("name")).config
     for key, schema in (("", Config), ("env.", EnvConfig), ("algo.", algo),  # Config's recurses into trainer.*
                         ("logger.", LoggerConfig)):
         typo = unknown_key(tree if not key else tree.get(key[:-1], {}), schema, key)
@@ -197,4 +178,4 @@ def check_config(cfg: DictConfig) -> None:
     if root.collector.get("_target_") == "rlpipe.rollout.Rollout":
         from rlpipe import rollout
 
-        rollout.check(tree)
+        rollout.check(tree, algorithm(root.algo.name))

@@ -217,10 +217,7 @@ def is_discrete(spec) -> bool:
     return spec.dtype in (torch.int64, torch.int32, torch.bool) or hasattr(spec, "n")
 
 
-def continuous_action_spec(env: EnvBase, algo: str):
-    """The env's (unbatched) action spec, for an algorithm of continuous actions only (SAC, TD3)."""
-    spec = env.full_action_spec_unbatched["action"]
-    if is_discrete(spec):
-        raise ConfigError(f"algo={algo} needs a continuous action space; this env's actions are discrete "
-                          "(use algo=dqn or algo=ppo)")
-    return spec
+def continuous_action_spec(env: EnvBase):
+    """The env's (unbatched) action spec (rlpipe.algos.make_agent has refused discrete ones for an
+    algorithm of continuous actions)."""
+    return env.full_action_spec_unbatched["action"]

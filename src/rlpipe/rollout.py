@@ -40,9 +40,13 @@ from rlpipe.update import compile_step
 TRANSFORMING_KEYS = ("reward_shaping", "truncation_is_terminal", "normalize_observations", "observation_stats_steps")
 
 
-def check(tree: dict) -> None:
-    """The config-time refusals (a resolved config tree): before the run directory is made."""
-    env, algo = tree["env"], tree["algo"]
+def check(tree: dict, spec) -> None:
+    """The config-time refusals (a resolved config tree, its algorithm's spec): before the run
+    directory is made."""
+    env = tree["env"]
+    if not spec.compiled_rollout:
+        raise ConfigError(f"collector=rollout collects on-policy batches without random warm-up frames, which "
+                          f"algo={spec.name} does not train on; use collector=sync")
     if env.get("backend") != "torch":
         raise ConfigError(f"collector=rollout steps the torch-native envs (env.backend=torch: mountaincar, cartpole, "
                           f"acrobot, pendulum), not env.backend={env.get('backend')}; use collector=sync")
@@ -50,9 +54,6 @@ def check(tree: dict) -> None:
     if transforming:
         raise ConfigError(f"collector=rollout steps the env without transforms, and env.{transforming[0]}="
                           f"{env[transforming[0]]} adds one; use collector=sync")
-    if algo.get("init_random_frames", 0):
-        raise ConfigError(f"collector=rollout collects on-policy batches (algo=a2c, algo=ppo), without random "
-                          f"warm-up frames (algo={algo['name']}); use collector=sync")
 
 
 class Rollout:

@@ -18,7 +18,7 @@ from torchrl.objectives import DistributionalDQNLoss, DQNLoss, HardUpdate, SoftU
 
 from rlpipe.agent import Agent
 from rlpipe.atari import END_OF_LIFE, LIFE_TERMINATED
-from rlpipe.envs import is_discrete, observation_size
+from rlpipe.envs import observation_size
 from rlpipe.errors import ConfigError
 from rlpipe.exploration import EpsilonGreedyQPolicy, LinearEGreedyModule
 from rlpipe.frame_replay import FrameReplayBuffer
@@ -42,10 +42,7 @@ def make_agent(cfg: DictConfig, env: EnvBase, iterations: int, seeds: list[int] 
     one per member (rlpipe/members.py); None: one agent from the global RNG. Networks
     are initialised on the CPU (the same weights on every device), then moved to `device` with the
     replay storage."""
-    action_spec = env.full_action_spec_unbatched["action"]
-    if not is_discrete(action_spec):
-        raise ConfigError(f"algo=dqn needs a discrete action space; this env's actions are "
-                          f"{action_spec.__class__.__name__} {tuple(action_spec.shape)}, continuous")
+    action_spec = env.full_action_spec_unbatched["action"]  # discrete (rlpipe.algos.make_agent checked)
     members = 1 if seeds is None else len(seeds)
 
     actions, cells = int(action_spec.n), list(cfg.q_network.num_cells)

@@ -65,7 +65,7 @@ def make_agent(cfg: DictConfig, env: EnvBase, iterations: int, seeds: list[int] 
                device: str = "cpu") -> Agent:
     """`iterations`: the trainer's, each `frames_per_batch` env steps and `updates_per_batch`
     gradient steps. `seeds`: one per member (rlpipe/members.py); None: one agent from the global RNG."""
-    spec = continuous_action_spec(env, "td3")
+    spec = continuous_action_spec(env)
     members = 1 if seeds is None else len(seeds)
     obs, act = observation_size(env), spec.shape[-1]
 
