@@ -24,3 +24,12 @@ class LinearAnneal:
     def load_state_dict(self, state: dict) -> None:
         self.t = state["t"]
         self.value.fill_(linear_schedule(self.start, self.end, self.steps, self.t))
+
+
+def adam_with_decay(params, lr_end_factor: float, steps: int, **adam_kwargs) -> tuple[torch.optim.Adam, list]:
+    """Every algorithm's optimizer: one fused Adam over `params` (parameters, or groups with their own
+    lr), and its learning rates' linear decay to lr * `lr_end_factor` over `steps` gradient steps
+    (torch's `LinearLR`; none at 1). Fused: one kernel over all parameters, not a loop over them."""
+    optimizer = torch.optim.Adam(params, fused=True, **adam_kwargs)
+    decay = [] if lr_end_factor == 1.0 else [torch.optim.lr_scheduler.LinearLR(optimizer, 1.0, lr_end_factor, steps)]
+    return optimizer, decay

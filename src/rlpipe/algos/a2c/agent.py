@@ -7,7 +7,6 @@ from __future__ import annotations
 
 from functools import partial
 
-import torch
 from omegaconf import DictConfig
 from torchrl.envs import EnvBase
 from torchrl.modules import set_recurrent_mode
@@ -15,6 +14,7 @@ from torchrl.objectives import A2CLoss, ValueEstimators
 
 from rlpipe.agent import Agent
 from rlpipe.policies import RECURRENT, actor_critic, first_layer_l2, recurrent_env_transforms
+from rlpipe.schedules import adam_with_decay
 
 
 class SegmentA2CLoss(A2CLoss):
@@ -56,11 +56,7 @@ def make_agent(cfg: DictConfig, env: EnvBase, iterations: int, seeds: list[int] 
     # One Adam over two parameter groups is two independent Adams: the update is per parameter.
     groups = [{**g, "lr": cfg.actor.lr} for g in first_layer_l2(actor, cfg.actor.l2)]
     groups += [{**g, "lr": cfg.critic.lr} for g in first_layer_l2(critic, cfg.critic.l2)]
-    optimizer = torch.optim.Adam(groups, fused=True)  # one kernel over all parameters: ~3x faster step
-    schedules = []
-    if cfg.lr_end_factor != 1.0:
-        schedules.append(torch.optim.lr_scheduler.LinearLR(optimizer, 1.0, cfg.lr_end_factor,
-                                                            iterations * cfg.updates_per_batch))
+    optimizer, schedules = adam_with_decay(groups, cfg.lr_end_factor, iterations * cfg.updates_per_batch)
     return Agent(
         policy=actor, collect_policy=actor, loss=loss, optimizer=optimizer,
         frames_per_batch=cfg.num_steps * env.batch_size.numel() * members, schedules=schedules, members=members,

@@ -33,7 +33,7 @@ from rlpipe.networks import (
 )
 from rlpipe.prioritized import PrioritizedMemberSampler
 from rlpipe.replay import transition_postproc, transition_replay_buffer
-from rlpipe.schedules import LinearAnneal
+from rlpipe.schedules import LinearAnneal, adam_with_decay
 
 
 def make_agent(cfg: DictConfig, env: EnvBase, iterations: int, seeds: list[int] | None = None,
@@ -105,11 +105,9 @@ def make_agent(cfg: DictConfig, env: EnvBase, iterations: int, seeds: list[int] 
         loss.deterministic_sampling_mode = ExplorationType.RANDOM
     loss.to(device)
     collect_policy.to(device)
-    optimizer = torch.optim.Adam(loss.parameters(), lr=cfg.lr, fused=True)  # one kernel: ~3x faster step here
-    schedules = [exploration]
-    if cfg.lr_end_factor != 1.0:  # linear decay of the learning rate over the run
-        schedules.append(torch.optim.lr_scheduler.LinearLR(optimizer, 1.0, cfg.lr_end_factor,
-                                                            iterations * cfg.updates_per_batch))
+    optimizer, lr_decay = adam_with_decay(loss.parameters(), cfg.lr_end_factor, iterations * cfg.updates_per_batch,
+                                          lr=cfg.lr)
+    schedules = [exploration, *lr_decay]
 
     per = cfg.prioritized_replay
     sampler = None

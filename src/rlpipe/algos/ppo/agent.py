@@ -17,7 +17,7 @@ from torchrl.objectives.value import GAE
 from rlpipe.agent import Agent
 from rlpipe.errors import ConfigError
 from rlpipe.policies import RECURRENT, actor_critic, state_value_fn
-from rlpipe.schedules import LinearAnneal
+from rlpipe.schedules import LinearAnneal, adam_with_decay
 
 
 def make_agent(cfg: DictConfig, env: EnvBase, iterations: int, seeds: list[int] | None = None,
@@ -85,11 +85,8 @@ def make_agent(cfg: DictConfig, env: EnvBase, iterations: int, seeds: list[int] 
     # A shared encoder (pixels) is the actor's: it trains at the actor's rate.
     groups = [{"params": list(actor.parameters()), "lr": cfg.actor.lr},
               {"params": list(critic.parameters()), "lr": cfg.critic.lr}]
-    optimizer = torch.optim.Adam(groups, eps=1e-5, fused=True)  # eps: SB3's and CleanRL's PPO
     total_steps = iterations * steps_per_batch
-    schedules = []
-    if cfg.lr_end_factor != 1.0:
-        schedules.append(torch.optim.lr_scheduler.LinearLR(optimizer, 1.0, cfg.lr_end_factor, total_steps))
+    optimizer, schedules = adam_with_decay(groups, cfg.lr_end_factor, total_steps, eps=1e-5)  # eps: SB3's, CleanRL's
     if cfg.clip_end_factor != 1.0:
         schedules.append(LinearAnneal(loss.clip_epsilon, cfg.clip_epsilon, cfg.clip_epsilon * cfg.clip_end_factor,
                                       total_steps))

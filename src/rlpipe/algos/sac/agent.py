@@ -19,6 +19,7 @@ from rlpipe.envs import continuous_action_spec, observation_size
 from rlpipe.members import build_members
 from rlpipe.networks import mlp, state_action_value_network
 from rlpipe.replay import transition_postproc, transition_replay_buffer
+from rlpipe.schedules import adam_with_decay
 
 
 class MemberSACLoss(SACLoss):
@@ -82,11 +83,7 @@ def make_agent(cfg: DictConfig, env: EnvBase, iterations: int, seeds: list[int] 
               {"params": list(loss.qvalue_network_params.values(True, True)), "lr": cfg.critic.lr}]
     if cfg.learn_alpha:
         groups.append({"params": [loss.log_alpha], "lr": cfg.alpha_lr})
-    optimizer = torch.optim.Adam(groups, fused=True)
-    schedules = []
-    if cfg.lr_end_factor != 1.0:
-        schedules.append(torch.optim.lr_scheduler.LinearLR(optimizer, 1.0, cfg.lr_end_factor,
-                                                            iterations * cfg.updates_per_batch))
+    optimizer, schedules = adam_with_decay(groups, cfg.lr_end_factor, iterations * cfg.updates_per_batch)
     replay_buffer = transition_replay_buffer(cfg.buffer_size, cfg.batch_size, cfg.updates_per_batch, members,
                                              device, n_steps=cfg.n_steps, gamma=cfg.gamma)
     def member_minibatches(batch):

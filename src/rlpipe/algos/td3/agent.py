@@ -20,6 +20,7 @@ from rlpipe.envs import continuous_action_spec, observation_size
 from rlpipe.members import build_members
 from rlpipe.networks import mlp, state_action_value_network
 from rlpipe.replay import transition_postproc, transition_replay_buffer
+from rlpipe.schedules import adam_with_decay
 
 
 class ScaledNoiseTD3Loss(TD3Loss):
@@ -92,13 +93,10 @@ def make_agent(cfg: DictConfig, env: EnvBase, iterations: int, seeds: list[int] 
     loss.to(device)
     # One Adam, two parameter groups: the actor's term reaches only the actor (TD3Loss detaches the
     # Q-networks in it), the critic's only the Q-networks: the recipe's two optimizers.
-    optimizer = torch.optim.Adam(
+    optimizer, schedules = adam_with_decay(
         [{"params": list(loss.actor_network_params.values(True, True)), "lr": cfg.actor.lr},
-         {"params": list(loss.qvalue_network_params.values(True, True)), "lr": cfg.critic.lr}], fused=True)
-    schedules = []
-    if cfg.lr_end_factor != 1.0:
-        schedules.append(torch.optim.lr_scheduler.LinearLR(optimizer, 1.0, cfg.lr_end_factor,
-                                                            iterations * cfg.updates_per_batch))
+         {"params": list(loss.qvalue_network_params.values(True, True)), "lr": cfg.critic.lr}],
+        cfg.lr_end_factor, iterations * cfg.updates_per_batch)
     replay_buffer = transition_replay_buffer(cfg.buffer_size, cfg.batch_size, cfg.updates_per_batch, members,
                                              device, n_steps=cfg.n_steps, gamma=cfg.gamma)
     return Agent(
