@@ -24,10 +24,11 @@ import torch
 from omegaconf import DictConfig, OmegaConf, open_dict
 from torchrl.envs import EnvBase, ExplorationType, TransformedEnv, set_exploration_type
 
-from rlpipe import quiet_third_party
 from rlpipe.config import resumed_config
 from rlpipe.errors import ConfigError
+from rlpipe.observation_stats import policy_transforms
 from rlpipe.run_outputs import RUN_LOG, failure, result_lines
+from rlpipe.third_party import quiet_third_party
 
 CONF_DIR = Path(__file__).resolve().parents[2] / "conf"  # the repository's, which src/*.py compose too
 # Hydra's default job logging writes train.log in this format (the CLI's run directories).
@@ -222,7 +223,7 @@ class TrainedAgent:
         self.iteration: int | None = saved.iteration
         self.policy = saved.agent.policy  # the TorchRL module, for TensorDict use
         real = make_env(self.config.env, train=False, seed=self.config.seed, num_envs=1,
-                        policy_transforms=saved.agent.env_transforms)
+                        policy_transforms=policy_transforms(saved.agent))
         self._feed = ObservationFeed(real.base_env)
         self._env = TransformedEnv(self._feed, real.transform.clone())
         real.close()

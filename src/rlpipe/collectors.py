@@ -15,15 +15,17 @@ from typing import Any
 
 from torchrl.collectors import Collector, MultiSyncCollector
 
+from rlpipe.errors import CollectorFailed
+
 RAY_CONNECT_TIMEOUT_S = 600  # the Ray workers' time to join TorchRL's weight-sync store (make_ray_collector)
 
 # ray.init's switches for a quiet console (TorchRL passes `ray_init_config` to ray.init as it is). Every actor
 # prints ":actor_name:" + its repr, for the "(name pid=...)" prefix of its log lines, and a TorchRL Collector's
 # repr is its whole env and policy (~35 lines); `log_to_driver` forwards every actor's stdout and stderr to
-# the driver's console (measured, 2 CartPole workers: 69 lines on stdout, 70 on stderr; the dead worker's
-# partner's again when one died). Off, they stay in Ray's session logs (named by the start-up line), and a
-# worker's error still reaches the run as the exception its batch raises. WARNING: no INFO lines from the
-# driver's "ray" logger ("Started a local Ray instance.", Tune's "Wrote the latest version of ...").
+# the driver's console (every worker's reprs, and the dead worker's partner's again when one died). Off, they
+# stay in Ray's session logs (named by the start-up line), and a worker's error still reaches the run as the
+# exception its batch raises. WARNING: no INFO lines from the driver's "ray" logger ("Started a local Ray
+# instance.", Tune's "Wrote the latest version of ...").
 RAY_QUIET_INIT = {"log_to_driver": False, "logging_level": logging.WARNING}
 
 
@@ -79,9 +81,9 @@ def make_ray_collector(*, num_workers: int, ray_address: str | None, num_cpus: i
     from torchrl.collectors.distributed import RayCollector
     from torchrl.weight_update import _ray as ray_weight_sync
 
-    # TorchRL waits a fixed 60 s for every worker to join the weight-sync store; on a loaded machine
-    # starting the actors takes longer (measured: two Ray runs beside two other jobs on 2 cores failed
-    # with "DistStoreError: wait timeout after 60000ms"). TorchRL has no option for it.
+    # TorchRL waits a fixed time (`_DIST_TIMEOUT`) for every worker to join the weight-sync store; on a
+    # loaded machine starting the actors takes longer, and the run fails with "DistStoreError: wait
+    # timeout". TorchRL has no option for it.
     ray_weight_sync._DIST_TIMEOUT = max(ray_weight_sync._DIST_TIMEOUT, timedelta(seconds=RAY_CONNECT_TIMEOUT_S))
     if ray_address:
         init = {"address": ray_address}
@@ -90,7 +92,7 @@ def make_ray_collector(*, num_workers: int, ray_address: str | None, num_cpus: i
         cpus = num_cpus or os.cpu_count() or 1
         init = {"num_cpus": cpus, "include_dashboard": False}  # no web dashboard for a local, one-run Ray
         # Ray schedules an actor only where its CPU request fits: more workers than CPUs must share
-        # them, or the extra workers wait forever (measured here: 4 workers on 2 CPUs hung).
+        # them, or the extra workers wait forever (a run with more workers than CPUs hung).
         per_worker = cpus_per_worker or min(1.0, cpus / num_workers)
     quiet_ray_driver()
     init.update(RAY_QUIET_INIT)
@@ -113,3 +115,20 @@ def _say_started(num_workers: int, cluster: bool) -> None:
     message = f"ray: {num_workers} env workers started on {context.gcs_address} (their output: {where})"
     print(message, file=sys.stderr)
     RUN_LOG.info(message)
+
+
+def collector_batches(collector, where):
+    """The collector's batches; a collector that fails (a worker process or Ray actor that died)
+    becomes one `CollectorFailed` naming the iteration and the last good checkpoint."""
+    batches = iter(collector)
+    while True:
+        try:
+            batch = next(batches)
+        except StopIteration:
+            return
+        except Exception as err:
+            iteration, checkpoint = where()
+            reason = str(err).strip().splitlines()[0] if str(err).strip() else ""
+            raise CollectorFailed(f"the collector failed after iteration {iteration} ({type(err).__name__}: "
+                                  f"{reason}); the last good checkpoint is {checkpoint}") from err
+        yield batch

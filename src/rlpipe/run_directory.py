@@ -1,9 +1,9 @@
-"""The run directory: claiming it, its config, its checkpoints, and resuming from them.
+"""The run directory's files: claiming it, its config, its checkpoints, and reading them back.
 
 A new run claims its directory atomically (`.run`); only `resume=` continues a run there. A
 checkpoint (`checkpoints/iter_*.pt`) holds everything a resumed run needs, only tensors and plain
 values, written atomically and read with `torch.load(weights_only=True)`. Checkpoints written by
-older builds still resume: where they lack an entry, `restore` says what it fills in.
+older builds still resume: where they lack an entry, `rlpipe.run.Run.load_state_dict` fills it in.
 """
 
 from __future__ import annotations
@@ -11,21 +11,15 @@ from __future__ import annotations
 import os
 import pickle
 import sys
-import time
 import zipfile
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import torch
 from omegaconf import DictConfig, OmegaConf
 
-from rlpipe import env_state
 from rlpipe.errors import AgentLoadError, ConfigError
 from rlpipe.run_outputs import atomic_write
-from rlpipe.seeding import rng_state, set_rng_state
-
-if TYPE_CHECKING:
-    from rlpipe.trainer import Run
 
 
 def claim(run_dir: Path) -> None:
@@ -118,39 +112,33 @@ def newest_readable_checkpoint(ckpt_dir: Path, run_dir: Path) -> tuple[Path, dic
     raise ConfigError(f"resume={run_dir}: none of the {len(candidates)} checkpoints in {ckpt_dir} can be read")
 
 
-def checkpoint(run: Run) -> None:
-    """Everything a resumed run needs; written atomically, the oldest beyond keep_checkpoints removed."""
-    cfg = run.cfg
-    state = {"agent": run.agent.state_dict(), "iteration": run.iteration, "frames": run.frames,
-             "algo": cfg.algo.name, "env": cfg.env.name, "config": OmegaConf.to_container(cfg, resolve=True),
-             "member_seeds": run.seeds, "rng": rng_state(), "candidates": [m.candidates for m in run.members],
-             "last_eval": [run.eval_mean.tolist(), run.eval_std.tolist()],
-             "random_return": run.random_return, "wall_time_s": time.perf_counter() - run.start,
-             "envs": env_state.collector_snapshot(run.collector, run.eval_env),  # None: not restorable
-             "trackers": [m.logger.state_dict() if m.logger is not None else None for m in run.members]}
-    apart = getattr(run.agent.replay_buffer, "saved_apart", False)
-    if apart:  # a pixel replay of gigabytes: its own file, only the newest checkpoint's kept
+def save_run_checkpoint(ckpt_dir: Path, state: dict[str, Any], iteration: int, keep: int,
+                        replay_apart: bool = False) -> None:
+    """`state` (rlpipe.run.Run.state_dict) as checkpoints/iter_<iteration>.pt, written atomically; the
+    oldest beyond `keep` are removed. `replay_apart`: a pixel replay of gigabytes goes to its own
+    file, and only the newest checkpoint's is kept."""
+    if replay_apart:
         replay = state["agent"]["replay_buffer"]
-        state["agent"]["replay_buffer"] = None
-        state["replay_file"] = f"replay_{run.iteration:08d}.pt"
+        state = {**state, "agent": {**state["agent"], "replay_buffer": None},
+                 "replay_file": f"replay_{iteration:08d}.pt"}
     try:
-        if apart:  # first: a checkpoint never names a replay file that is not there
-            save_checkpoint(run.ckpt_dir / state["replay_file"], replay)
-        save_checkpoint(run.ckpt_dir / f"iter_{run.iteration:08d}.pt", state)
+        if replay_apart:  # first: a checkpoint never names a replay file that is not there
+            save_checkpoint(ckpt_dir / state["replay_file"], replay)
+        save_checkpoint(ckpt_dir / f"iter_{iteration:08d}.pt", state)
     # Full disk, lost permissions: the previous checkpoints are untouched. torch's zip writer
     # reports a full disk as a RuntimeError ("unexpected pos"), not an OSError.
     except (OSError, RuntimeError) as err:
         reason = getattr(err, "strerror", None) or str(err).strip().splitlines()[0]
         if isinstance(err, RuntimeError):
             reason = f"{reason}: the disk is probably full"
-        last = last_checkpoint(run.ckpt_dir)
-        raise OSError(f"could not save the checkpoint at iteration {run.iteration} in {run.ckpt_dir} "
+        last = last_checkpoint(ckpt_dir)
+        raise OSError(f"could not save the checkpoint at iteration {iteration} in {ckpt_dir} "
                       f"({reason}); " + (f"the last good one is {last}" if last is not None else
                                          "no checkpoint has been saved yet")) from err
-    for old in sorted(run.ckpt_dir.glob("iter_*.pt"))[: -run.t.keep_checkpoints]:
+    for old in sorted(ckpt_dir.glob("iter_*.pt"))[:-keep]:
         old.unlink()
-    if apart:
-        for old in sorted(run.ckpt_dir.glob("replay_*.pt"))[:-1]:
+    if replay_apart:
+        for old in sorted(ckpt_dir.glob("replay_*.pt"))[:-1]:
             old.unlink()
 
 
@@ -166,22 +154,3 @@ def load_replay(agent, ckpt_dir: Path, state: dict) -> bool:
     # Memory-mapped: a replay of gigabytes is copied into the buffer without a second copy in memory.
     agent.replay_buffer.load_state_dict(load_checkpoint(path, map_location="cpu", mmap=True))
     return True
-
-
-def restore(run: Run, state: dict) -> None:
-    """Puts a resumed run back where its checkpoint left it: counters, evaluations, candidates,
-    wall clock, each env copy's episode (where its simulator state can be saved) and the RNG."""
-    run.random_return = state["random_return"]
-    run.eval_mean, run.eval_std = (torch.tensor(x) for x in state["last_eval"])
-    # Checkpoints written before the candidates list held each member's best alone ("best").
-    n = len(run.members)
-    for m, candidates, best in zip(run.members, state.get("candidates", [[]] * n), state.get("best", [None] * n),
-                                   strict=True):
-        m.candidates = candidates or ([best] if best is not None and best["policy"] is not None else [])
-    run.start = time.perf_counter() - state["wall_time_s"]
-    run.iteration, run.frames = state["iteration"], state["frames"]
-    if state.get("envs") is not None:  # classic-control envs continue their episodes exactly
-        env_state.collector_restore(run.collector, run.eval_env, state["envs"])
-    else:
-        print("resume: these envs start new episodes (their simulator state cannot be saved)", file=sys.stderr)
-    set_rng_state(state["rng"])
