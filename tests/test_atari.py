@@ -14,8 +14,7 @@ import pytest
 import torch
 
 from conftest import ROOT, compose_config, run_train
-from rlpipe import atari
-from rlpipe.envs import make_env
+from rlpipe.envs import atari, make_env
 from rlpipe.errors import ConfigError
 
 
@@ -183,8 +182,9 @@ def test_collected_values_shifted_are_the_critics_next_state_values(limit):
 
 
 def test_stacked_cnn_members_compute_each_members_own_network():
-    from rlpipe.members import StackedNatureCNN, build_members, member_state_dict
+    from rlpipe.members import build_members, member_state_dict
     from rlpipe.networks import NatureCNN
+    from rlpipe.stacked import StackedNatureCNN
 
     frames = torch.randint(0, 256, (3 * 5, 4, 84, 84), dtype=torch.uint8)
     stacked = build_members(NatureCNN, [10, 11, 12])

@@ -12,8 +12,7 @@ import torch
 from tensordict import TensorDict
 
 from conftest import ROOT, compose_config, run_train
-from rlpipe import env_state
-from rlpipe.envs import make_env
+from rlpipe.envs import family_of, make_env
 
 ENVS = {"halfcheetah": ("HalfCheetah-v5", 17, 6), "hopper": ("Hopper-v5", 11, 3), "walker2d": ("Walker2d-v5", 17, 6),
         "ant": ("Ant-v5", 105, 8), "humanoid": ("Humanoid-v5", 348, 17)}
@@ -78,12 +77,14 @@ def test_a_restored_snapshot_continues_each_copy_exactly(name):
     cfg = compose_config(["algo=sac", f"env={name}", "env.max_episode_steps=60"])
     original = make_env(cfg.env, train=True, seed=[0, 1], num_envs=2)
     _, td = _random_steps(original, original.reset(), 37, seed=2)
-    saved, carried = env_state.snapshot(original), td.clone()
+    family = family_of(cfg.env)
+    assert family.name == "mujoco"
+    saved, carried = family.snapshot(original), td.clone()
     assert saved is not None and len(saved) == 4
     expected, _ = _random_steps(original, td, 80, seed=3)
     fresh = make_env(cfg.env, train=True, seed=[7, 8], num_envs=2)
     fresh.reset()
-    env_state.restore(fresh, saved)
+    family.restore(fresh, saved)
     got, _ = _random_steps(fresh, carried, 80, seed=3)
     assert expected["terminated"].any() or name == "halfcheetah"
     for key in ("observation", "reward", "terminated", "truncated"):
@@ -154,3 +155,20 @@ def test_loading_the_v5_models_prints_no_deprecation_noise():
     proc = subprocess.run([sys.executable, "-c", script], cwd=ROOT, capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0 and proc.stdout.strip() == "built", proc.stderr[-2000:]
     assert "settotalmass" not in proc.stderr + proc.stdout
+
+
+def test_a_replay_too_big_for_memory_is_one_line_before_it_is_allocated(monkeypatch):
+    """SAC on Humanoid keeps 1M transitions per member by default: with 3 members that is more than
+    a machine of 1 GiB has, refused before the storage exists (it would fail only once filled)."""
+    from rlpipe import replay
+    from rlpipe.algos import make_agent
+    from rlpipe.errors import ConfigError
+
+    monkeypatch.setattr(replay, "available_memory", lambda: 2**30)
+    cfg = compose_config(["algo=sac", "env=humanoid", "num_seeds=3", "algo.buffer_size=1000000"])
+    env = make_env(cfg.env, train=True, seed=0)
+    # 348 float32 observations twice, 17 float32 torques, the reward, 3 end flags, n-step's int64 count
+    with pytest.raises(ConfigError, match=r"^algo.buffer_size=1000000 with 3 member\(s\) needs 8.0 GiB of replay "
+                                          r"\(2867 bytes a transition\) and this machine has 1.0 GiB available"):
+        make_agent(cfg.algo, env, iterations=1, seeds=[0, 1, 2])
+    env.close()

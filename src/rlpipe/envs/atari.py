@@ -34,10 +34,21 @@ import difflib
 
 import gymnasium as gym
 import torch
+from omegaconf import OmegaConf
 from tensordict import TensorDictBase
-from torchrl.envs import CatFrames, EndOfLifeTransform, RewardClipping, Transform, UnsqueezeTransform
+from torchrl.envs import (
+    CatFrames,
+    EndOfLifeTransform,
+    EnvBase,
+    GymWrapper,
+    RewardClipping,
+    Transform,
+    UnsqueezeTransform,
+)
 
+from rlpipe.envs.family import EnvFamily
 from rlpipe.errors import ConfigError
+from rlpipe.settings import need
 
 END_OF_LIFE = "end-of-life"  # EndOfLifeTransform's key: a lost life or the game's end (training env only)
 LIFE_TERMINATED = "end-of-life-terminated"  # a lost life or the game's termination: not its time limit
@@ -134,7 +145,7 @@ def make_gym_env(cfg, render_mode: str | None = None) -> gym.Env:
     a = cfg.atari
     kwargs = dict(cfg.get("kwargs") or {})
     # obs_type grayscale: AtariPreprocessing reads the screen itself, and ALE's own RGB observation of
-    # every frame, thrown away, cost 12% of stepping here.
+    # every frame would be rendered only to be thrown away.
     env = gym.make(env_id(cfg.game), max_episode_steps=cfg.max_episode_steps * a.frame_skip,
                    render_mode=render_mode, **{"obs_type": "grayscale", **kwargs})
     if env.unwrapped.get_action_meanings()[0] != "NOOP" and a.noop_max > 0:
@@ -200,6 +211,55 @@ def end_of_life(env) -> EndOfLife | None:
         if isinstance(t, EndOfLife):
             return t
     return None
+
+
+class Atari(EnvFamily):
+    name = "atari"
+
+    def claims(self, cfg) -> bool:
+        return getattr(cfg, "atari", None) is not None
+
+    def rules(self, cfg, prefix: str) -> None:
+        need(cfg.game is not None, f"{prefix}game", cfg.game, "an ALE game's name with env.atari set")
+        need(cfg.name == env_id(cfg.game), f"{prefix}name", cfg.name, f"{env_id(cfg.game)} for env.game")
+        need(cfg.backend == "gymnasium", f"{prefix}backend", cfg.backend, "gymnasium for an Atari game")
+
+    def gym_env(self, cfg, render_mode: str | None) -> gym.Env:
+        return make_gym_env(cfg, render_mode)
+
+    def base_env(self, cfg, num_envs: int, render_mode: str | None, device) -> EnvBase:
+        if num_envs == 1:
+            return GymWrapper(make_gym_env(cfg, render_mode), categorical_action_encoding=True)
+        return super().base_env(cfg, num_envs, render_mode, device)
+
+    def transforms(self, cfg, base: EnvBase, train: bool, copies: int) -> list[Transform]:
+        return transforms(cfg, train, vector=copies > 1)
+
+    def prepare_agent(self, agent, train_env: EnvBase) -> None:
+        """A lost life ends the value targets' episode: whatever reads episode ends (the loss, or the
+        value estimator the algorithm runs itself) reads the end-of-life keys."""
+        lives = end_of_life(train_env)
+        if lives is not None:
+            for reader in agent.episode_end_readers or [agent.loss]:
+                lives.register_keys(reader)
+
+    def summary_extras(self, cfg, final_return: float) -> dict:
+        return {"final_human_normalised": human_normalised(cfg.game, final_return)}  # Mnih et al.'s references
+
+    def report_extras(self, cfg, report: dict, sticky_actions: bool) -> dict:
+        """Whole games: lengths in agent steps, and in frames (frame_skip each)."""
+        return {"sticky_actions": sticky_actions, "human_normalised": human_normalised(cfg.game, report["mean"]),
+                "frames": [cfg.atari.frame_skip * n for n in report["lengths"]]}
+
+    def frames_label(self, cfg) -> str:
+        return f"Agent steps ({cfg.atari.get('frame_skip', 4)} Atari frames each)"
+
+    def sticky(self, cfg):
+        """The evaluation column with sticky actions (repeat_action_probability 0.25, Machado et al. 2018)."""
+        return OmegaConf.merge(cfg, {"kwargs": {"repeat_action_probability": 0.25}})
+
+
+FAMILY = Atari()
 
 
 if __name__ == "__main__":  # python -m rlpipe.atari: the games env.game takes
