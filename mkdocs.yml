@@ -51,5 +51,6 @@ nav:
       - "Picking the run's agent": guide/final-policy.md
       - "Python API: notebooks": guide/python-api.md
   - Benchmarks: benchmarks.md
+  - Implementation notes: implementation.md
   - Architecture: architecture.md
   - Tests: tests.md

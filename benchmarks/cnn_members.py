@@ -16,8 +16,9 @@ import time
 
 import torch
 
-from rlpipe.members import StackedNatureCNN, build_members
+from rlpipe.members import build_members
 from rlpipe.networks import NatureCNN
+from rlpipe.stacked import StackedNatureCNN
 
 
 def timed(fn, steps: int, repeats: int) -> float:

@@ -135,7 +135,8 @@ def main() -> None:
         returns = evaluate(model, args.env_id, args.seed, args.final_episodes, first_seed=args.final_seed,
                            normalize=env if args.algo in NORMALIZE else None)
         (args.out / "final.json").write_text(json.dumps({
-            "steps": done, "weights": "last", "episode_seeds": [args.final_seed, args.final_seed + args.final_episodes - 1],
+            "steps": done, "weights": "last",
+            "episode_seeds": [args.final_seed, args.final_seed + args.final_episodes - 1],
             "mean": float(np.mean(returns)), "std": float(np.std(returns)), "p5": float(np.percentile(returns, 5)),
             "min": float(np.min(returns)), "returns": returns, "train_wall_s": round(wall, 1),
             "train_cpu_s": round(cpu, 1)}, indent=2))

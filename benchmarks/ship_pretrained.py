@@ -23,6 +23,7 @@ from omegaconf import OmegaConf
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src"))
 from evaluate import evaluate  # noqa: E402
+from rlpipe.observation_stats import policy_transforms  # noqa: E402
 from rlpipe.saved_agents import PRETRAINED_DIR, load_agent  # noqa: E402
 from rlpipe.video import record_episodes  # noqa: E402
 
@@ -54,7 +55,7 @@ def main() -> None:
     Path(report["path"]).rename(dest / "eval.json")
     saved = load_agent(pretrained=args.name)  # the shipped files, as users load them (evaluate did too)
     preview = record_episodes(saved.cfg.env, saved.agent.policy, ROOT / "docs" / "media" / args.name, episodes=1,
-                              seed=saved.cfg.seed + 2, policy_transforms=saved.agent.env_transforms, fps=20,
+                              seed=saved.cfg.seed + 2, policy_transforms=policy_transforms(saved.agent), fps=20,
                               frame_step=3, downscale=3, gif=True)
     print(json.dumps({"name": args.name, "mean": report["mean"], "std": report["std"],
                       "success_rate": report["success_rate"], "preview": preview}, indent=1))

@@ -1,7 +1,7 @@
 """Evaluate a trained agent: `python src/evaluate.py run=outputs/<run>` or `pretrained=<name>`.
 
 Rebuilds env and policy from the run's saved config, loads a checkpoint, runs `episodes`
-deterministic episodes on the unshaped env, prints mean, std, min, max and success rate, and
+deterministic episodes on the unshaped env, prints mean, std, 5th percentile, min, max and success rate, and
 writes them (with every episode's seed and return) to eval_<policy>_<checkpoint>.json.
 `video=true` films the agent and the random policy. Options: conf/evaluate.yaml.
 """
@@ -30,7 +30,8 @@ def main(cfg: DictConfig) -> None:
     rate = (f"success rate {r['success_rate']:.0%} (success: {r['success']})" if r["success"] is not None
             else "no success criterion in the run's env config")
     print(f"{r['policy']} policy, {r['algo']} on {r['env']}, {r['episodes']} episodes (seeds {r['seed']}.."
-          f"{r['seed'] + r['episodes'] - 1}): mean {r['mean']:.1f} +- {r['std']:.1f}, min {r['min']:.1f}, "
+          f"{r['seed'] + r['episodes'] - 1}): mean {r['mean']:.1f} +- {r['std']:.1f}, 5th percentile {r['p5']:.1f}, "
+          f"min {r['min']:.1f}, "
           f"max {r['max']:.1f}, {rate}")
     for name, video in r.get("videos", {}).items():
         print(f"video ({name}): {video['path']} ({video['frames']} frames, returns "

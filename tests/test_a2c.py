@@ -166,7 +166,8 @@ def test_recurrent_actor_state_is_carried_and_reset_by_the_collector(network, st
     from torchrl.collectors import Collector
     from torchrl.modules import set_recurrent_mode
 
-    from rlpipe.members import StackedRecurrent, member_state_dict
+    from rlpipe.members import member_state_dict
+    from rlpipe.stacked import StackedRecurrent
 
     torch.manual_seed(0)
     cfg = compose_config(["algo=a2c", "env=cartpole", "env.num_envs=2", f"algo.actor.network={network}"])

@@ -1,6 +1,6 @@
 """The `device` key: networks, loss, replay storage and torch-native envs on that device, Gymnasium
-envs on the CPU with each step moved once. On this CPU-only machine only `cpu` runs; on a machine
-with CUDA the same test runs for `cuda` too."""
+envs on the CPU with each step moved once (a CUDA machine runs that test; a CPU-only one skips it).
+On the CPU, what can go wrong is a needless copy: no env gets a device cast."""
 
 from __future__ import annotations
 
@@ -10,10 +10,9 @@ import torch
 from conftest import SMALL, compose_config, run_train
 from rlpipe.trainer import setup
 
-DEVICES = ["cpu"] + (["cuda"] if torch.cuda.is_available() else [])
 
-
-@pytest.mark.parametrize("device", DEVICES)
+@pytest.mark.skipif(not torch.cuda.is_available(), reason="no CUDA device here: on the CPU everything is")
+@pytest.mark.parametrize("device", ["cuda"])
 @pytest.mark.parametrize("backend", ["torch", "gymnasium"])
 def test_every_part_of_a_several_seed_run_is_on_the_device(tmp_path, device, backend):
     cfg = compose_config([*SMALL, "num_seeds=2", f"device={device}", f"env.backend={backend}"])
@@ -29,6 +28,17 @@ def test_every_part_of_a_several_seed_run_is_on_the_device(tmp_path, device, bac
     base = run.eval_env.base_env
     assert (base.device or torch.device("cpu")).type == (want.type if backend == "torch" else "cpu")
     assert run.eval_env.reset()["observation"].device.type == want.type
+    run.collector.shutdown()
+
+
+@pytest.mark.parametrize("backend", ["torch", "gymnasium"])
+def test_on_the_cpu_no_env_copies_its_steps_to_another_device(tmp_path, backend):
+    from torchrl.envs import DeviceCastTransform
+
+    cfg = compose_config([*SMALL, "num_seeds=2", "device=cpu", f"env.backend={backend}"])
+    run = setup(cfg, tmp_path / "run", resume=False, member_seeds=None)
+    for env in (run.collector.env, run.eval_env):
+        assert not any(isinstance(t, DeviceCastTransform) for t in env.transform)
     run.collector.shutdown()
 
 

@@ -1,8 +1,8 @@
 """The README and the docs site say what the code does: every `python src/<script>.py` command they
-show composes with Hydra (the `--cfg job` check: composition only, nothing runs), every claim of
-identical results names the test that proves it, the test suite's time is stated once, and the
-benchmark tables match their result files (benchmarks/tables.py --check). `mkdocs build --strict`
-runs in CI (.ci/run), not here."""
+show composes with Hydra (the `--cfg job` check: composition only, nothing runs), every benchmark
+script they name exists, and the benchmark tables match their result files (benchmarks/tables.py
+--check). The prose checks (claims cite tests, the suite time stated once, the README's length) are
+.ci/docs_lint.py's, and `mkdocs build --strict`, both run by .ci/run."""
 
 from __future__ import annotations
 
@@ -24,9 +24,6 @@ FENCE = re.compile(r"^```[^\n]*\n(.*?)^```", re.DOTALL | re.MULTILINE)
 SCRIPT = re.compile(r"\bpython3? src/(\w+)\.py\b")
 # Which config each entry point composes (its @hydra.main); report.py takes a directory instead.
 CONFIG_OF = {"train": "config", "search": "config", "evaluate": "evaluate", "plot": "plot", "package": "package"}
-CITATION = re.compile(r"tests/(test_\w+)\.py::(test_\w+)")
-CLAIM = re.compile(r"\b(bitwise|exact|exactly)\b", re.IGNORECASE)
-SENTENCE_END = re.compile(r"(?<!e\.g\.)(?<!i\.e\.)(?<=[.!?])\s+(?=[A-Z`(*\[])")
 
 
 def _rel(path) -> str:
@@ -137,88 +134,6 @@ def test_every_benchmark_script_the_docs_name_exists():
         named |= set(re.findall(r"\bbenchmarks/[\w-]+\.(?:py|sh)\b", text))
     missing = sorted(n for n in named if not (ROOT / n).is_file())
     assert named and not missing, missing
-
-
-def _sentences(text: str) -> list[str]:
-    """Code-block lines, table rows, list items, headings and the sentences of each paragraph."""
-    blocks, prose = _fenced_and_prose(text)
-    out = [line for block in blocks for line in block.splitlines()]
-    paragraph: list[str] = []
-
-    def flush():
-        if paragraph:
-            out.extend(SENTENCE_END.split(" ".join(paragraph)))
-            paragraph.clear()
-
-    for line in prose.splitlines():
-        stripped = line.strip()
-        if not stripped or stripped.startswith(("|", "#", "<!--")):
-            flush()
-            if stripped:
-                out.append(stripped)
-        elif re.match(r"([-*]|\d+\.)\s", stripped):
-            flush()
-            paragraph.append(stripped)
-        else:
-            paragraph.append(stripped)
-    flush()
-    return out
-
-
-def _test_exists(module: str, name: str) -> bool:
-    path = ROOT / "tests" / f"{module}.py"
-    return path.is_file() and re.search(rf"^\s*def {name}\(", path.read_text(), re.MULTILINE) is not None
-
-
-def test_every_claim_of_identical_results_names_a_test_that_exists():
-    """A sentence saying "bitwise", "exact" or "exactly" about behaviour cites
-    `tests/<file>.py::<test>`; a claim no test proves is worded without them."""
-    unproven = []
-    for page, text in _texts():
-        for sentence in _sentences(text):
-            if CLAIM.search(sentence) and not CITATION.search(sentence):
-                unproven.append(f"{page}: {sentence[:160]}")
-    assert not unproven, "claims without a test:\n" + "\n".join(unproven)
-
-
-def test_every_cited_test_exists():
-    missing = sorted({f"{page}: tests/{module}.py::{name}" for page, text in _texts()
-                      for module, name in CITATION.findall(text) if not _test_exists(module, name)})
-    assert not missing, "cited tests that do not exist:\n" + "\n".join(missing)
-
-
-# A duration next to a test count ("1170.3 s for 275 tests"), or pytest / the suite with a duration.
-SUITE_TIME = [
-    re.compile(r"\b\d[\d.,]*\s*(?:s|min|minutes|h|hours)\b.{0,40}?\b\d+ tests\b"),
-    re.compile(r"\b\d+ tests\b.{0,40}?\b\d[\d.,]*\s*(?:s|min|minutes|h|hours)\b"),
-    re.compile(r"\b(?:pytest|suite)\b.{0,80}?\b(?:about|takes|took|in)\s+\d[\d.,-]*\s*(?:s|min|minutes)\b",
-               re.IGNORECASE),
-]
-
-
-def _paragraphs(text: str) -> list[tuple[int, str]]:
-    """(first line number, the paragraph's lines joined): a statement may wrap."""
-    out, start, lines = [], 1, []
-    for n, line in enumerate([*text.splitlines(), ""], 1):
-        if line.strip():
-            start = n if not lines else start
-            lines.append(line.strip())
-        elif lines:
-            out.append((start, " ".join(lines)))
-            lines = []
-    return out
-
-
-def test_the_suite_time_is_stated_once_on_the_tests_page():
-    where = sorted({(page, n) for page, text in _texts() for n, paragraph in _paragraphs(text)
-                    if any(p.search(paragraph) for p in SUITE_TIME)})
-    assert len(where) == 1 and where[0][0] == "docs/tests.md", where
-    quick_start = FENCE.search((ROOT / "README.md").read_text().split("## Quick start", 1)[1])[1]
-    assert "docs/tests.md" in quick_start.splitlines()[-1]  # the pytest line points there
-
-
-def test_the_readme_stays_short():
-    assert len((ROOT / "README.md").read_text().splitlines()) <= 300
 
 
 def test_the_benchmark_tables_match_their_result_files():

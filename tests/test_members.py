@@ -14,9 +14,10 @@ from torch import nn
 
 from conftest import ROOT, SMALL, compose_config
 from rlpipe.envs import make_env
-from rlpipe.members import StackedLinear, member_state_dict, workers_to_member_major
+from rlpipe.members import member_state_dict, workers_to_member_major
 from rlpipe.run_directory import load_checkpoint
 from rlpipe.run_outputs import read_metrics
+from rlpipe.stacked import StackedLinear
 from rlpipe.trainer import train
 from rlpipe.update import make_update
 
@@ -350,8 +351,8 @@ def test_first_layer_l2_decays_the_stacked_first_layer():
 
 
 def test_first_layer_l2_decays_the_stacked_recurrent_input_weights():
-    from rlpipe.members import StackedRNNParameters
     from rlpipe.policies import first_layer_l2
+    from rlpipe.stacked import StackedRNNParameters
 
     _, _, stacked, _ = _agents(["algo=a2c", "env=cartpole", "algo.actor.network=lstm", "algo.actor.l2=0.01"],
                                seeds=[0, 1])
@@ -365,7 +366,7 @@ def test_first_layer_l2_decays_the_stacked_recurrent_input_weights():
 def test_members_rnn_step_computes_each_members_own_torch_rnn(kind):
     """The stacked cells' batched steps: member k's rows, several steps and two layers, give what
     member k's own `nn.GRU`/`nn.LSTM` gives."""
-    from rlpipe.members import MembersRNNStep, StackedRNNParameters
+    from rlpipe.stacked import MembersRNNStep, StackedRNNParameters
 
     members, rows, steps = 3, 4, 5
     torch.manual_seed(0)

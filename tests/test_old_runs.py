@@ -1,5 +1,6 @@
-"""Runs saved by an older build (tests/fixtures/pre_split/: written by 59e5307, before the trainer
-was split into modules) still resume and evaluate, to the same numbers that build gave."""
+"""Runs saved by older builds still resume and evaluate, to the same numbers those builds gave:
+tests/fixtures/pre_split/ (written before the trainer was split into modules) and
+tests/fixtures/pre_packages/ (written before the algorithms and env families became packages)."""
 
 from __future__ import annotations
 
@@ -14,7 +15,7 @@ from omegaconf import OmegaConf
 from conftest import ROOT
 from rlpipe.run_outputs import read_metrics
 
-FIXTURES = ROOT / "tests" / "fixtures" / "pre_split"
+FIXTURES = {"a2c": "pre_split", "dqn_k2": "pre_split", "sac_k2": "pre_packages", "ppo": "pre_packages"}
 RATES = ("wall_time_s", "iterations_per_s")
 
 sys.path.insert(0, str(ROOT / "src"))
@@ -23,31 +24,32 @@ from evaluate import evaluate  # noqa: E402
 
 def _copy(name: str, tmp_path: Path) -> Path:
     run = tmp_path / name
-    shutil.copytree(FIXTURES / name, run)
+    shutil.copytree(ROOT / "tests" / "fixtures" / FIXTURES[name] / name, run)
     return run
 
 
-@pytest.mark.parametrize(("run", "checkpoint"), [("a2c", "latest"), ("a2c", "validated"),
-                                                 ("dqn_k2/seed_1", "best")])
+@pytest.mark.parametrize(("run", "checkpoint"), [("a2c", "latest"), ("a2c", "validated"), ("dqn_k2/seed_1", "best"),
+                                                 ("sac_k2/seed_1", "latest"), ("sac_k2/seed_1", "best"),
+                                                 ("ppo", "latest"), ("ppo", "best")])
 def test_an_old_run_evaluates_as_its_own_build_evaluated_it(tmp_path, run, checkpoint):
     run_dir = _copy(run.split("/")[0], tmp_path) / Path(*run.split("/")[1:])
     expected = {"latest": "eval_trained_iter_00000040.json", "best": "eval_trained_best_policy.json"}.get(checkpoint)
     report = evaluate(OmegaConf.create({"run": str(run_dir), "pretrained": None, "checkpoint": checkpoint,
                                         "policy": "trained", "episodes": 3, "seed": None, "video": False,
                                         "video_episodes": 1, "out": str(tmp_path / "eval")}))
-    if expected is None:  # no report of 59e5307's for it: its summary's validated return, same episodes
+    if expected is None:  # no report of its build's for it: its summary's validated return, same episodes
         summary = json.loads((run_dir / "summary.json").read_text())
         assert report["checkpoint_iteration"] == summary["validated_iteration"]
         return
-    old = json.loads((FIXTURES / run / expected).read_text())
+    old = json.loads((run_dir / expected).read_text())
     for key in ("returns", "lengths", "episode_seeds", "checkpoint_iteration", "mean", "std"):
         assert report[key] == old[key], key
 
 
-@pytest.mark.parametrize("name", ["a2c", "dqn_k2"])
+@pytest.mark.parametrize("name", ["a2c", "dqn_k2", "sac_k2", "ppo"])
 def test_an_old_checkpoint_resumes_to_the_rows_and_returns_its_own_build_gave(tmp_path, name):
-    """Resumed from its iteration-20 checkpoint, the old run logs iterations 21-40 as 59e5307 logged
-    them (its columns; the per-term loss columns are new) and ends with the same final returns."""
+    """Resumed from its iteration-20 checkpoint, the old run logs iterations 21-40 as its build logged
+    them (its columns; columns added since are new) and ends with the same final returns."""
     from rlpipe.config import saved_config
     from rlpipe.trainer import train
 

@@ -139,12 +139,23 @@ def test_clip_range_anneals_linearly_and_resumes_where_it_was():
 
 @pytest.mark.parametrize("overrides,message", [
     (["algo=sac", "env=cartpole"], "algo=sac needs a continuous action space"),
-    (["algo=ppo", "env=cartpole", "algo.actor.network=lstm"], "algo=ppo: algo.actor.network=lstm is not supported"),
-    (["algo=ppo", "env=cartpole", "algo.num_steps=10", "algo.batch_size=64"], "algo.batch_size=64 must divide"),
 ])
 def test_what_ppo_and_sac_cannot_do_is_one_line(overrides, message):
     with pytest.raises(ConfigError, match=message):
         _agent(overrides)
+
+
+@pytest.mark.parametrize("overrides,message", [
+    (["algo.actor.network=lstm"], r"algo.actor.network='lstm' is out of range: it must be mlp for algo=ppo"),
+    (["algo.num_steps=10", "algo.batch_size=64"],
+     r"algo.batch_size=64 is out of range: it must be a divisor of the frames each batch holds per member "
+     r"\(algo.num_steps x env.num_envs = 80\)"),
+])
+def test_ppos_own_rules_refuse_a_config_before_anything_is_built(overrides, message):
+    from rlpipe.config import check_config
+
+    with pytest.raises(ConfigError, match=message):
+        check_config(compose_config(["algo=ppo", "env=cartpole", *overrides]))
 
 
 @pytest.mark.parametrize("overrides", [PPO_SMALL, SAC_SMALL, [*[o for o in SAC_SMALL if o != "algo=sac"], "algo=td3"]],

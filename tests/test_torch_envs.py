@@ -63,19 +63,34 @@ def test_same_seeds_and_actions_give_gymnasiums_steps_and_resets(name, seed):
     assert episodes > 19 and (terminations > 0 or name != "CartPole-v1")
 
 
-@pytest.mark.parametrize("vectorized", [True, False], ids=["np.power", "python-pow"])
-def test_acrobots_squares_round_as_gymnasiums(monkeypatch, vectorized):
-    """Gymnasium squares NumPy float64 scalars (`dtheta1**2`): libm's pow, which x * x is not in ~0.09% of
-    arguments. Both ways `_square` takes (np.power with an array exponent; Python's pow where NumPy's power
-    runs in SIMD, as with AVX-512) give the scalar's result."""
+def _squares_and_scalars():
+    x = np.random.default_rng(0).uniform(-40.0, 40.0, (3, 20_000))
+    return x, np.array([[np.float64(v) ** 2 for v in row] for row in x])
+
+
+def test_acrobots_squares_round_as_gymnasiums_on_this_machine():
+    """Gymnasium squares NumPy float64 scalars (`dtheta1**2`): libm's pow, which x * x is not in a few
+    arguments of 10,000. `_square` takes np.power with an array exponent where this machine's NumPy
+    runs it as libm's pow per element (`_power_is_libm` checks, once), else Python's pow (NumPy's
+    SIMD power, as on AVX-512 CPUs): the path this machine takes gives the scalar's result."""
     from rlpipe import torch_envs
 
-    monkeypatch.setattr(torch_envs, "_power_is_libm", lambda: vectorized)
-    x = np.random.default_rng(0).uniform(-40.0, 40.0, (3, 20_000))
-    scalar = np.array([[np.float64(v) ** 2 for v in row] for row in x])
-    assert not np.array_equal(x * x, scalar)  # 57 of these 60,000 differ here (glibc)
+    x, scalar = _squares_and_scalars()
+    assert not np.array_equal(x * x, scalar)
     assert np.array_equal(torch_envs._square(np, x), scalar)
+    if torch_envs._power_is_libm():  # the detection's claim, on far more arguments than its probe
+        assert np.array_equal(np.power(x, np.full_like(x, 2.0)), scalar)
     assert torch.equal(torch_envs._square(torch, torch.from_numpy(x)), torch.from_numpy(x * x))
+
+
+def test_the_python_pow_path_rounds_as_gymnasium(monkeypatch):
+    """The path of machines whose NumPy power is not libm's (AVX-512): Python's pow per element is
+    libm's on every machine, so this holds wherever it runs."""
+    from rlpipe import torch_envs
+
+    monkeypatch.setattr(torch_envs, "_power_is_libm", lambda: False)
+    x, scalar = _squares_and_scalars()
+    assert np.array_equal(torch_envs._square(np, x), scalar)
 
 
 @pytest.mark.parametrize("name", sorted(TORCH_ENVS))

@@ -74,7 +74,7 @@ def test_a_registered_algorithm_trains_in_the_trainer_with_two_members(tmp_path,
         member = json.loads((tmp_path / "run" / f"seed_{seed}" / "summary.json").read_text())
         assert member["algo"] == "reinforce" and member["iterations"] == 6
         rows = (tmp_path / "run" / f"seed_{seed}" / "metrics.csv").read_text().splitlines()
-        assert rows[0].startswith("iteration,") and rows[0].endswith("loss_actor,loss_value") and len(rows) == 4  # 0, 3, 6
+        assert rows[0].startswith("iteration,") and rows[0].endswith("loss_actor,loss_value") and len(rows) == 4
 
 
 def test_its_spec_decides_what_it_may_do(reinforce):

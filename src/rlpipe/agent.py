@@ -40,7 +40,8 @@ class Agent:
     metrics: Callable[[], dict[str, float | list[float]]] = dict
     postproc: Callable | None = None  # applied by the collector to each batch (e.g. keep what replay needs)
     # Fresh transforms that every env the policy acts in needs (e.g. a recurrent state's primer);
-    # a factory, because worker processes build their own envs.
+    # a factory, because worker processes build their own envs. The observation normalisation goes
+    # before them (rlpipe.observation_stats.policy_transforms composes both from this agent's fields).
     env_transforms: Callable[[], list[Transform]] | None = None
     compilable: bool = True  # False where torch.compile would recompile the update on every batch
     # False: the compiled update and advantage skip Dynamo's guards on modules (rlpipe/update.py
@@ -86,7 +87,7 @@ class Agent:
 
     def _replay_draws(self, batch: TensorDictBase) -> tuple[TensorDictBase, ...]:
         # One draw holds every update's minibatch: the buffer does not change between them, and each
-        # draw costs ~0.15 ms of replay-buffer overhead.
+        # draw pays the replay buffer's per-call overhead once.
         return split_member_draw(self.replay_buffer.sample(), self.members, self.updates_per_batch)
 
     def _fresh_batch(self, batch: TensorDictBase) -> list[TensorDictBase]:

@@ -6,12 +6,12 @@ from __future__ import annotations
 from pathlib import Path
 
 import torch
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import DictConfig
 
-from rlpipe.atari import human_normalised
-from rlpipe.envs import make_env
+from rlpipe.envs import family_of, make_env
 from rlpipe.errors import AgentLoadError
 from rlpipe.evaluation import episode_std, random_policy, run_episodes, successes
+from rlpipe.observation_stats import policy_transforms
 from rlpipe.run_outputs import versions, write_json
 from rlpipe.saved_agents import PRETRAINED_DIR, load_agent
 from rlpipe.seeding import SEED_OFFSETS
@@ -43,13 +43,11 @@ def evaluate(cfg: DictConfig) -> dict:
     seed = run_cfg.seed + SEED_OFFSETS["test"] if cfg.seed is None else int(cfg.seed)  # the final evaluation's
     out = Path(cfg.out) if cfg.out else Path(cfg.run) if cfg.run else Path("outputs/eval") / cfg.pretrained
 
-    env_cfg = run_cfg.env
+    env_cfg, family = run_cfg.env, family_of(run_cfg.env)
     if cfg.get("sticky_actions", False):
-        if env_cfg.get("atari") is None:
-            raise AgentLoadError(f"sticky_actions=true: an Atari run's option; this run's env is {env_cfg.name}")
-        env_cfg = OmegaConf.merge(env_cfg, {"kwargs": {"repeat_action_probability": 0.25}})  # Machado et al. 2018
+        env_cfg = family.sticky(env_cfg)  # one line where the family has none
     env = make_env(env_cfg, train=False, seed=seed, num_envs=cfg.episodes,
-                   policy_transforms=agent.env_transforms)
+                   policy_transforms=policy_transforms(agent))
     torch.manual_seed(seed)  # the random policy's actions
     policy = agent.policy if cfg.policy == "trained" else random_policy(env)
     episodes = run_episodes(env, policy, run_cfg.env.max_episode_steps)
@@ -62,20 +60,17 @@ def evaluate(cfg: DictConfig) -> dict:
         "env": run_cfg.env.name, "episodes": int(cfg.episodes), "seed": seed,
         "episode_seeds": [seed + i for i in range(cfg.episodes)],
         "mean": returns.mean().item(), "std": episode_std(returns).item(),
-        "min": returns.min().item(), "max": returns.max().item(),
+        "p5": returns.quantile(0.05).item(), "min": returns.min().item(), "max": returns.max().item(),
         "success": None if success is None else str(success),
         "success_rate": None if success is None else successes(episodes, success).float().mean().item(),
         "returns": returns.tolist(), "lengths": episodes["lengths"].tolist(), "versions": versions(),
     }
-    if env_cfg.get("atari") is not None:  # whole games; lengths in agent steps, frames = frame_skip x those
-        report.update(sticky_actions=bool(cfg.get("sticky_actions", False)),
-                      human_normalised=human_normalised(env_cfg.game, report["mean"]),
-                      frames=[env_cfg.atari.frame_skip * n for n in report["lengths"]])
+    report.update(family.report_extras(env_cfg, report, bool(cfg.get("sticky_actions", False))))
     if cfg.video:
         films = {"trained": agent.policy, "random": None} if cfg.policy == "trained" else {"random": None}
         report["videos"] = {
             name: record_episodes(run_cfg.env, actor, out / "videos" / f"{saved.checkpoint.stem}_{name}",
-                                  episodes=cfg.video_episodes, seed=seed, policy_transforms=agent.env_transforms)
+                                  episodes=cfg.video_episodes, seed=seed, policy_transforms=policy_transforms(agent))
             for name, actor in films.items()
         }
     path = out / f"eval_{cfg.policy}_{saved.checkpoint.stem}.json"

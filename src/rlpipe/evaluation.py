@@ -19,7 +19,7 @@ def run_episodes(env: EnvBase, policy, max_episode_steps: int, seed: list[int] |
     every step (an Atari game's 27,000 steps of 84x84x4 frames are 1.5 GB per copy) and runs to
     `max_episode_steps` whatever the copies did. `seed`: one per copy, reset with (then each copy's
     episode depends on its seed alone, not on how long the other copies' episodes ran before).
-    `to_limit`: step `max_episode_steps` all the same, as builds before aa68dab did
+    `to_limit`: step `max_episode_steps` all the same, as older builds did
     (`trainer.eval_seeds=continued`: the copies' streams then run on exactly as they did).
     """
     with set_exploration_type(ExplorationType.DETERMINISTIC):

@@ -28,7 +28,7 @@ class LinearEGreedyModule(EGreedyModule):
         self.register_buffer("steps", torch.zeros((), dtype=torch.int64))
 
     def step(self, frames: int = 1) -> None:
-        self.steps.add_(frames)  # in place: `+=` on a buffer goes through Module.__setattr__ (18 us)
+        self.steps.add_(frames)  # in place: `+=` on a buffer goes through Module.__setattr__ every call
         eps = linear_schedule(float(self.eps_init), float(self.eps_end), self.annealing_num_steps, int(self.steps))
         self.eps.fill_(eps)
 
@@ -39,11 +39,11 @@ class EpsilonGreedyQPolicy(TensorDictSequential):
     and the same random draws.
 
     Why not that sequence itself: at these sizes each TorchRL module call costs more than its maths
-    (measured, one env step of 4 MountainCar copies: 0.39 ms for the sequence, 0.05 ms of it the
-    network). Where the actions are categorical and every layer is a plain `EGreedyModule`, the
-    forward here is the same computation in one call: argmax Q (QValueModule's), then per layer a
-    uniform draw `< eps` and a `randint` over the actions in EGreedyModule's order. Anything else
-    (one-hot actions, action masks, C51's actor) runs the sequence unchanged."""
+    (docs/implementation.md, "The fused epsilon-greedy policy"). Where the actions are categorical
+    and every layer is a plain `EGreedyModule`, the forward here is the same computation in one call:
+    argmax Q (QValueModule's), then per layer a uniform draw `< eps` and a `randint` over the actions
+    in EGreedyModule's order. Anything else (one-hot actions, action masks, C51's actor) runs the
+    sequence unchanged."""
 
     def __init__(self, q_actor: TensorDictSequential, *explorers: EGreedyModule):
         super().__init__(q_actor, *explorers)

@@ -1,12 +1,10 @@
 """Replay for stacked pixel observations (Atari): each env step's newest frame is stored once, as
 uint8, and the stacks of 4 are rebuilt when a minibatch is drawn (frame deduplication).
 
-Stored naively, a transition's observation and next observation are 8 frames of 84x84: 56 KB, so
-56 GB per 1M transitions. TorchRL's way to store frames once (`CatFrames.make_rb_transform_and_sampler`)
-keeps two frames a row (the observation's and the next one's: 14 KB, 14 GB per 1M), draws a
-`SliceSampler` slice of 4 rows per transition, and knows nothing of members. Here a row holds one
-frame (7,056 bytes) and its transition's action, reward and end flags: ~7.1 KB, 7.1 GB per 1M
-transitions and member (`row_bytes`).
+Per 1M transitions: stored naively (observation and next observation, 8 frames of 84x84) 56 GB;
+TorchRL's frames-once replay (`CatFrames.make_rb_transform_and_sampler`: two frames a row, a
+`SliceSampler` slice of 4 rows per transition, no members) 14 GB; here a row holds one frame
+(7,056 bytes) and its transition's action, reward and end flags, 7.1 GB per member (`row_bytes`).
 
 Layout: one ring of rows per env copy ("stream"), [streams, rows], member-major (member k's copies
 are streams k*C .. k*C+C-1, as the collector lays out its [copies, time] batches). Row t of a stream
@@ -33,6 +31,7 @@ from typing import Any
 import torch
 from tensordict import TensorDict, TensorDictBase
 
+from rlpipe import replay
 from rlpipe.errors import ConfigError
 
 END_KEYS = ["terminated", "truncated", "done"]
@@ -45,18 +44,6 @@ def _prefix(t: torch.Tensor, n: int) -> torch.Tensor:
     start, row = t.storage_offset() * t.element_size(), t[0].numel() * t.element_size()
     storage = t.untyped_storage()[start:start + n * row]  # shares the ring's memory: no copy
     return torch.empty(0, dtype=t.dtype, device=t.device).set_(storage, 0, (n, *t.shape[1:]))
-
-
-def available_memory() -> int:
-    """Bytes the kernel says it can give without swapping (MemAvailable), or None off Linux."""
-    try:
-        with open("/proc/meminfo") as f:
-            for line in f:
-                if line.startswith("MemAvailable:"):
-                    return int(line.split()[1]) * 1024
-    except OSError:
-        pass
-    return None
 
 
 class FrameReplayBuffer:
@@ -81,14 +68,8 @@ class FrameReplayBuffer:
                         * torch.empty((), dtype=action_dtype).element_size())
         # frame, action, float32 reward, the end flags, start and phantom
         self.row_bytes = int(torch.Size(self.frame_shape).numel()) + action_bytes + 4 + len(self.end_keys) + 2
-        need = self.row_bytes * capacity * members
-        if memory is None and self.device.type == "cpu":
-            memory = available_memory()
-        if memory is not None and need > memory:
-            raise ConfigError(
-                f"algo.buffer_size={capacity} with {members} member(s) needs {need / GiB:.1f} GiB of frame replay "
-                f"({self.row_bytes} bytes a transition) and this machine has {memory / GiB:.1f} GiB available: "
-                "lower algo.buffer_size or num_seeds")
+        if memory is not None or self.device.type == "cpu":
+            replay.check_memory(self.row_bytes, capacity, members, "frame replay", memory)
         self.streams: int | None = None  # set by the first batch: members x copies
 
     def _allocate(self, streams: int) -> None:

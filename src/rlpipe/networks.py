@@ -54,11 +54,11 @@ class _RationalTanh(torch.autograd.Function):
 
 class Tanh(nn.Module):
     """`nn.Tanh`, but compiled (the losses, the rollout) it computes XLA's tanh, the one JAX's (and
-    so PureJaxRL's) networks use. Inductor's CPU tanh is SLEEF's `tanhf8_u10`: 7.5 ns per element
-    here, where the rational is 2.2 ns (4.2M elements, one AVX2 core: 32 ms against 9 ms), and the
-    hidden tanh was most of the compiled PPO graphs' own time. Its error is at most 3.2e-7 (tanh's
-    float32 values lie 6e-8 apart near +-1). Eager calls (evaluation, K=1 runs with
-    `trainer.compile=false`) keep `torch.tanh`, which the rational would make 4x slower."""
+    so PureJaxRL's) networks use. Inductor's CPU tanh is SLEEF's `tanhf8_u10`, several times the
+    rational's cost per element, and the hidden tanh was most of the compiled PPO graphs' own time
+    (docs/implementation.md, "Rational tanh"). Its error is at most 3.2e-7 (tanh's float32 values
+    lie 6e-8 apart near +-1). Eager calls (evaluation, K=1 runs with `trainer.compile=false`) keep
+    `torch.tanh`: uncompiled, the rational's several ops would be slower."""
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         if torch.compiler.is_compiling():
@@ -173,7 +173,7 @@ class NatureCNN(nn.Module):
 
     @classmethod
     def stack_members(cls, nets: list[NatureCNN]) -> nn.Module:
-        from rlpipe.members import StackedNatureCNN
+        from rlpipe.stacked import StackedNatureCNN
 
         return StackedNatureCNN(nets)
 

@@ -77,21 +77,28 @@ def _transforms(loc: torch.Tensor, scale: torch.Tensor, clip: torch.Tensor | Non
 
 
 def attach(agent: Agent, stats: dict[str, torch.Tensor]) -> None:
-    """Every env the agent's policy acts in normalises its observations by `stats` ([K, D], or [D]
-    for one member) first, then gets what the algorithm's policy needs (`Agent.env_transforms`)."""
-    stats = {key: value.reshape(agent.members, -1).clone() for key, value in stats.items()}
-    agent.observation_stats = stats
-    agent.env_transforms = partial(_transforms, stats["loc"], stats["scale"], stats.get("clip"), agent.env_transforms)
+    """The agent's frozen statistics ([K, D], or [D] for one member), which every env its policy
+    acts in normalises by (`policy_transforms`)."""
+    agent.observation_stats = {key: value.reshape(agent.members, -1).clone() for key, value in stats.items()}
 
 
-def member_transforms(agent: Agent, k: int) -> Callable[[], list[Transform]] | None:
-    """`Agent.env_transforms` for an env of member k's alone (a video of one member)."""
+def policy_transforms(agent: Agent, training: bool = False,
+                      member: int | None = None) -> Callable[[], list[Transform]] | None:
+    """What every env the agent's policy acts in needs, as a factory (worker processes build their
+    own envs): the observation normalisation first (the running normaliser, which only the training
+    env's transforms update; or the frozen statistics), then the algorithm's own transforms
+    (`Agent.env_transforms`). `member`: an env of member k's alone (a video of one member)."""
+    algorithm = agent.env_transforms
     if agent.running_norm is not None:
-        return running_norm.member_transforms(agent, k)
+        members = None if member is None else slice(member, member + 1)
+        return partial(running_norm.transforms, agent.running_norm, training, members, algorithm)
     if agent.observation_stats is None:
-        return agent.env_transforms
-    loc, scale, clip, algorithm = agent.env_transforms.args
-    return partial(_transforms, loc[k:k + 1], scale[k:k + 1], None if clip is None else clip[k:k + 1], algorithm)
+        return algorithm
+    pick = slice(None) if member is None else slice(member, member + 1)
+    stats = agent.observation_stats
+    clip = stats.get("clip")
+    return partial(_transforms, stats["loc"][pick], stats["scale"][pick], None if clip is None else clip[pick],
+                   algorithm)
 
 
 def member_stats(agent: Agent, k: int) -> dict[str, torch.Tensor] | None:

@@ -24,8 +24,9 @@ from torchrl.modules.utils import get_primers_from_module
 
 from rlpipe.envs import is_discrete, observation_size
 from rlpipe.errors import ConfigError
-from rlpipe.members import StackedLinear, StackedRNNParameters, build_members
+from rlpipe.members import build_members
 from rlpipe.networks import ACTIVATIONS, ENCODERS, mlp, trunk
+from rlpipe.stacked import StackedLinear, StackedRNNParameters
 
 
 class GaussianHeads(nn.Module):
@@ -56,7 +57,7 @@ class GaussianHeads(nn.Module):
     def stack_members(cls, heads: list[GaussianHeads]) -> GaussianHeads:
         """The K members' heads as one (rlpipe/members.py): stacked Linears, and the log-scales
         stacked [K, A] and named as member parameters, so `member_state_dict` slices them."""
-        from rlpipe.members import StackedLinear
+        from rlpipe.stacked import StackedLinear
 
         first = heads[0]
         first.loc = StackedLinear([h.loc for h in heads])

@@ -11,8 +11,9 @@ from tensordict import TensorDict, TensorDictBase, is_tensor_collection
 from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 from torchrl.data.postprocs import MultiStep
 from torchrl.data.replay_buffers.samplers import Sampler
-from torchrl.envs import Transform
+from torchrl.envs import EnvBase, Transform
 
+from rlpipe.errors import ConfigError
 from rlpipe.members import MemberSampler
 
 # What a transition needs for a TD target; what the policy wrote while acting (Q-values, a
@@ -75,9 +76,8 @@ class NStepTransitions(Transform):
 class TransitionStorage(LazyTensorStorage):
     """TorchRL's `LazyTensorStorage` whose draws gather rows with `index_select`. TensorDict indexes
     every leaf with `tensor[index]`, torch's advanced indexing, which on the CPU gathers small rows
-    far slower than `index_select` (measured, 8,192 random rows of a 3.2M-row storage, one thread:
-    434 against 109 us for the [N, 2] observations, 160 against 74 for the int64 actions). Anything
-    but a 1-D tensor of row indices takes TorchRL's own path."""
+    far slower than `index_select` (docs/implementation.md, "Replay draws gather with index_select").
+    Anything but a 1-D tensor of row indices takes TorchRL's own path."""
 
     def get(self, index):
         if not (isinstance(index, torch.Tensor) and index.ndim == 1 and self.initialized and self.ndim == 1
@@ -87,13 +87,50 @@ class TransitionStorage(LazyTensorStorage):
         return rows.apply(lambda x: x.index_select(0, index), batch_size=index.shape)
 
 
+def available_memory() -> int | None:
+    """Bytes the kernel says it can give without swapping (MemAvailable), or None off Linux."""
+    try:
+        with open("/proc/meminfo") as f:
+            for line in f:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except OSError:
+        pass
+    return None
+
+
+def transition_bytes(env: EnvBase) -> int:
+    """One stored transition's bytes: the observation and the next one, the action, the reward, the
+    end flags, and n-step's step count."""
+    def size(spec) -> int:
+        return int(torch.Size(spec.shape).numel()) * torch.empty((), dtype=spec.dtype).element_size()
+
+    return 2 * size(env.observation_spec_unbatched["observation"]) + size(env.full_action_spec_unbatched["action"]) \
+        + 4 + len(END_KEYS) + 8
+
+
+def check_memory(row_bytes: int, capacity: int, members: int, what: str = "replay",
+                 memory: int | None = None) -> None:
+    """One line, before the buffer is allocated, where `capacity` rows per member will not fit in
+    the memory this machine has available (a lazily allocated storage would fail only once filled)."""
+    need = row_bytes * capacity * members
+    memory = available_memory() if memory is None else memory
+    if memory is not None and need > memory:
+        raise ConfigError(f"algo.buffer_size={capacity} with {members} member(s) needs {need / 2**30:.1f} GiB of "
+                          f"{what} ({row_bytes} bytes a transition) and this machine has {memory / 2**30:.1f} GiB "
+                          "available: lower algo.buffer_size or num_seeds")
+
+
 def transition_replay_buffer(capacity: int, batch_size: int, updates_per_batch: int, members: int, device: str,
-                             n_steps: int = 1, gamma: float = 1.0,
-                             sampler: Sampler | None = None) -> TensorDictReplayBuffer:
+                             n_steps: int = 1, gamma: float = 1.0, sampler: Sampler | None = None,
+                             env: EnvBase | None = None) -> TensorDictReplayBuffer:
     """`capacity` and `batch_size` per member. One draw holds all of an iteration's minibatches
     (`Agent.minibatches` splits it): `batch_size x updates_per_batch` rows of each member. With
     `n_steps` > 1 the collector's batches come with their time dim (`transition_postproc`).
-    `sampler`: e.g. prioritized draws (rlpipe/prioritized.py); default uniform, per member."""
+    `sampler`: e.g. prioritized draws (rlpipe/prioritized.py); default uniform, per member. `env`
+    (one member's): the full buffer's size is checked against the memory available (CPU storage)."""
+    if env is not None and torch.device(device).type == "cpu":
+        check_memory(transition_bytes(env), capacity, members)
     if sampler is None and members > 1:
         sampler = MemberSampler(members, capacity=capacity * members)
     return TensorDictReplayBuffer(

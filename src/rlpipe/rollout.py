@@ -3,13 +3,11 @@ a plain loop over one step function (the policy, the env's dynamics, the time li
 auto-reset), compiled with the policy when `compile` is set.
 
 Why not TorchRL's `Collector` here: each of its steps goes through `EnvBase.step_and_maybe_reset`,
-the transforms' step and reset processing, the policy's TensorDict call and a TensorDict per step.
-Measured on PPO CartPole at PureJaxRL's config with 16 members x 4 copies, one core
-(`benchmarks/onpolicy_seeds.py --profile 16`, docs/benchmarks.md): the collector took 727 ms of a
-1,341 ms iteration (128 steps: 5.7 ms a step); this loop, compiled, 198 ms of 669 ms. The envs are a
-few array ops per step, so the step is one function of tensors, and the batch is assembled once
-per iteration in the collector's layout ([copies, time], the same keys): the loss, GAE and the
-trainer see no difference.
+the transforms' step and reset processing, the policy's TensorDict call and a TensorDict per step:
+fixed costs far above these envs' few array ops a step, where this loop, compiled, takes much less
+of an iteration (docs/implementation.md, "The compiled rollout"). So the step is one function of
+tensors, and the batch is assembled once per iteration in the collector's layout ([copies, time],
+the same keys): the loss, GAE and the trainer see no difference.
 
 What stays the same as the collector's path:
 - each copy's reset states come from its own Gymnasium-seeded Generator in the same order: the
@@ -19,7 +17,7 @@ What stays the same as the collector's path:
 - exact resume: the env keeps its state, step counters and Generators (env_state.py saves them)
   and the carried observation and next reset states are `_carrier`, as the collector's.
 What differs: compiled, the env steps in torch float64 (the NumPy path is bitwise Gymnasium's;
-torch's `cos` differs from libm's in the last bit for ~0.2% of arguments) and inductor may round
+torch's `cos` differs from libm's in the last bit for some arguments) and inductor may round
 the policy's float32 sums otherwise, so episodes drift apart from the eager path's after a while
 (`tests/test_rollout.py` bounds it). Eager (`compile: false`) it is the collector's path exactly.
 """

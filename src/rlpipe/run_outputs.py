@@ -54,8 +54,8 @@ def attach_run_log(run_dir: Path | None = None) -> None:
 
 
 def rates(summary: dict, unit: str) -> str:
-    """Frames/s, which means something for runs of a few long iterations too (PPO: 61 iterations in
-    7.7 min printed "0 it/s"), then the iteration rate to three figures."""
+    """Frames/s, which means something for runs of a few long iterations too (a PPO run of long
+    iterations printed "0 it/s"), then the iteration rate to three figures."""
     per_s = summary["seed_iterations_per_s"] if unit == "seed-iterations" else summary["iterations_per_s"]
     return f"{summary['frames_per_s']:,.0f} frames/s, {per_s:.3g} {unit}/s"
 
@@ -63,8 +63,10 @@ def rates(summary: dict, unit: str) -> str:
 def result_lines(summary: dict, run_dir: Path) -> list[str]:
     """A finished run's result as train.log keeps it (src/train.py prints it too; rlpipe.train logs it)."""
     if "members" not in summary:
+        tail = "" if "final_return_p5" not in summary else (
+            f", 5th percentile {summary['final_return_p5']:.1f}, min {summary['final_return_min']:.1f}")
         return [f"final greedy return over {summary['final_eval_episodes']} episodes: "
-                f"{summary['final_return_mean']:.1f} +- {summary['final_return_std']:.1f} "
+                f"{summary['final_return_mean']:.1f} +- {summary['final_return_std']:.1f}{tail} "
                 f"({rates(summary, 'iterations')}); run dir: {run_dir}"]
     seeds = summary["seeds"]  # several seeds: each member's final return, then over members
     return [f"final greedy return over {summary['final_eval_episodes']} episodes of each of {len(seeds)} members "
@@ -168,9 +170,11 @@ def x_label(x: str, env: Any = None) -> str:
     step of `frame_skip` emulator frames, the unit CleanRL's `total_timesteps` counts."""
     if x == "iteration":
         return "Iterations"
-    if env is not None and env.get("atari") is not None:
-        return f"Agent steps ({env.atari.get('frame_skip', 4)} Atari frames each)"
-    return "Frames"
+    if env is None:
+        return "Frames"
+    from rlpipe.envs import family_of
+
+    return family_of(env).frames_label(env)
 
 
 def plot_curves(curves: dict[str, Path], png: Path, *, title: str, ylim: list[float] | None = None,

@@ -15,19 +15,17 @@ statistics as they stand (frozen), and see the true reward. A periodic evaluatio
 weights keep the statistics they were evaluated with (`snapshot`), and `best_policy.pt` saves those
 as the frozen `observation_stats` every loader already reads (rlpipe/observation_stats.py).
 
-TorchRL's `VecNorm` (VecNormV2 in torchrl 0.14) falls short here, measured on Hopper-v5 with 2
-members x 2 copies and 2,000 random steps (`python benchmarks/vecnorm_members.py`): it keeps one
-statistic per env copy ([4, 11]), not per member, so a member's copies normalise differently and an
-evaluation env with another copy count has none to use; and its exponential moving average (decay
-0.9999, no bias correction) starts from 0, so after 2,000 steps its mean torso height was 0.254
-where the copies' true mean (and this module's) was 1.222. Its reward normalisation divides by the
-reward's own std, not the discounted return's, which is not what the recipes use.
+TorchRL's `VecNorm` (VecNormV2 in torchrl 0.14) falls short here (`python benchmarks/vecnorm_members.py`
+shows it): it keeps one statistic per env copy, not per member, so a member's copies normalise
+differently and an evaluation env with another copy count has none to use; its exponential moving
+average (no bias correction) starts from 0, so early statistics are far from the copies' true ones;
+and its reward normalisation divides by the reward's own std, not the discounted return's, which is
+not what the recipes use.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
-from functools import partial
 
 import torch
 from omegaconf import DictConfig
@@ -184,26 +182,14 @@ def load_candidates(agent: Agent, candidates: list[dict]) -> None:
                 agent.running_norm.load_snapshot(k, c["running_norm"])
 
 
-def _transforms(norm: RunningNorm, training: bool, members: slice | None,
-                algorithm: Callable | None) -> list[Transform]:
+def transforms(norm: RunningNorm, training: bool, members: slice | None,
+               algorithm: Callable | None) -> list[Transform]:
+    """The envs' transforms (observation_stats.policy_transforms makes the factory): the normaliser
+    (updated by the training env's alone), then the algorithm's own."""
     return [MemberRunningNorm(norm, training, members), *(algorithm() if algorithm is not None else [])]
 
 
 def attach(agent: Agent, norm: RunningNorm) -> None:
-    """Every env the agent's policy acts in normalises by `norm`, frozen (`Agent.env_transforms`);
-    the training env's transforms, which update it, are `training_transforms(agent)`."""
+    """The agent's running statistics, which every env its policy acts in normalises by, and the
+    training env updates (observation_stats.policy_transforms)."""
     agent.running_norm = norm
-    agent.env_transforms = partial(_transforms, norm, False, None, agent.env_transforms)
-
-
-def training_transforms(agent: Agent) -> Callable[[], list[Transform]] | None:
-    if agent.running_norm is None:
-        return agent.env_transforms
-    norm, _, _, algorithm = agent.env_transforms.args
-    return partial(_transforms, norm, True, None, algorithm)
-
-
-def member_transforms(agent: Agent, k: int) -> Callable[[], list[Transform]]:
-    """`Agent.env_transforms` for an env of member k's alone (a video of one member)."""
-    norm, _, _, algorithm = agent.env_transforms.args
-    return partial(_transforms, norm, False, slice(k, k + 1), algorithm)

@@ -72,7 +72,7 @@ class TrainerConfig(Checked):  # rlpipe/trainer.py
     eval_every: int = setting(1000, count(1))  # iterations between greedy evaluations
     eval_episodes: int = setting(10, count(1))  # episodes per periodic evaluation
     # per_evaluation: each periodic evaluation resets its copies with seeds of its own and ends when every copy has
-    # played an episode; continued (builds before aa68dab): their streams run on, each stepping max_episode_steps
+    # played an episode; continued (older runs' protocol): their streams run on, each stepping max_episode_steps
     eval_seeds: str = setting("per_evaluation", one_of("per_evaluation", "continued"))
     final_eval_episodes: int = setting(100, count(1))  # episodes of the final evaluation (summary.json)
     # The weights the final return reports (summary.json holds each): validated (the best of the validation_candidates
@@ -83,7 +83,7 @@ class TrainerConfig(Checked):  # rlpipe/trainer.py
     log_every: int = setting(200, count(1))  # iterations between metrics.csv rows
     checkpoint_every: int = setting(10_000, count(1))  # iterations between checkpoints/iter_*.pt
     keep_checkpoints: int = setting(3, count(1))  # the newest ones kept
-    compile: bool = True  # torch.compile the update step (~25 s once; about 2x faster updates here)
+    compile: bool = True  # torch.compile the update step (compiled once at the start; faster updates)
     # torch.compile's backend: inductor generates kernels; aot_eager traces (the Python overhead goes) and runs
     # PyTorch's own kernels, faster for SAC's and TD3's wide MLPs here (docs/algorithms/td3.md)
     compile_backend: str = setting("inductor", one_of("inductor", "aot_eager"))
@@ -93,22 +93,6 @@ class TrainerConfig(Checked):  # rlpipe/trainer.py
     torch_threads: int = setting(1, count(1))  # small networks: one thread per run is fastest, runs share cores
     progress_bar: bool = True
     video_every: int | None = setting(None, nullable(count(1)))  # iterations between filmed episodes; null: none
-
-
-def gymnasium_id_check(name: str, key: str) -> None:
-    """One line for an id Gymnasium does not know (with its "did you mean") or whose simulator is not
-    installed (MuJoCo, Box2D: Gymnasium names the pip extra), before anything is built."""
-    import gymnasium as gym
-    from gymnasium.envs.registration import load_env_creator
-
-    try:
-        entry_point = gym.spec(name).entry_point
-        if isinstance(entry_point, str):
-            load_env_creator(entry_point)  # imports the env's module: mujoco, Box2D
-    except gym.error.DependencyNotInstalled as e:
-        raise ConfigError(f"{key}={name!r} needs a simulator that is not installed: {e}") from None
-    except gym.error.Error as e:  # NameNotFound, VersionNotFound, DeprecatedEnv, ...
-        raise ConfigError(f"{key}={name!r} is not a Gymnasium env here: {e}") from None
 
 
 @dataclass
@@ -165,14 +149,9 @@ class EnvConfig(Checked):  # rlpipe/envs.py; conf/env/<name>.yaml set what diffe
     atari: AtariConfig | None = None  # env=atari's preprocessing (rlpipe/atari.py); null: none
 
     def rules(self, root: Any, prefix: str) -> None:
-        if self.atari is not None:
-            from rlpipe.atari import env_id
+        from rlpipe.envs.registry import family_of
 
-            need(self.game is not None, f"{prefix}game", self.game, "an ALE game's name with env.atari set")
-            need(self.name == env_id(self.game), f"{prefix}name", self.name, f"{env_id(self.game)} for env.game")
-            need(self.backend == "gymnasium", f"{prefix}backend", self.backend, "gymnasium for an Atari game")
-        elif self.backend == "gymnasium":
-            gymnasium_id_check(self.name, f"{prefix}name")
+        family_of(self).rules(self, prefix)  # the family's own checks (its id, Atari's game)
         shaping = self.reward_shaping if isinstance(self.reward_shaping, dict) else {}
         if shaping.get("form") is not None:
             need(shaping["form"] in ("bonus", "potential"), f"{prefix}reward_shaping.form", shaping["form"],

@@ -18,8 +18,7 @@ import torch
 from omegaconf import DictConfig
 
 from rlpipe import observation_stats, running_norm
-from rlpipe.atari import human_normalised
-from rlpipe.envs import make_env
+from rlpipe.envs import family_of, make_env
 from rlpipe.evaluation import episode_returns, episode_std
 from rlpipe.members import load_member_state_dict, member_state_dict
 from rlpipe.run_directory import save_checkpoint
@@ -27,7 +26,7 @@ from rlpipe.run_outputs import plot_curve, versions, write_json
 from rlpipe.seeding import purpose_seeds
 
 if TYPE_CHECKING:
-    from rlpipe.trainer import Run
+    from rlpipe.run import Run
 
 
 def validate(run: Run, last_policies: list[dict], last_stats: list[dict], mean_returns: Callable[[], torch.Tensor],
@@ -77,14 +76,14 @@ def finish(run: Run) -> dict:
 
     def returns(purpose: str, episodes: int) -> torch.Tensor:  # [K, episodes], the same episodes each call
         env = make_env(cfg.env, train=False, seed=purpose_seeds(seeds, purpose), num_envs=episodes,
-                       policy_transforms=agent.env_transforms, device=cfg.get("device", "cpu"))
+                       policy_transforms=observation_stats.policy_transforms(agent), device=cfg.get("device", "cpu"))
         r = episode_returns(env, agent.policy, cfg.env.max_episode_steps).reshape(k_members, -1)
         env.close()
         return r
 
     def final_returns() -> list[dict[str, float]]:  # the test episodes (their seeds overlap validation's: seeding.py)
-        return [{"mean": x.mean().item(), "std": episode_std(x).item(), "min": x.min().item(), "max": x.max().item()}
-                for x in returns("test", t.final_eval_episodes)]
+        return [{"mean": x.mean().item(), "std": episode_std(x).item(), "p5": x.quantile(0.05).item(),
+                 "min": x.min().item(), "max": x.max().item()} for x in returns("test", t.final_eval_episodes)]
 
     def load(candidates: list[dict]) -> None:  # each member's candidate weights (and statistics)
         for k, c in enumerate(candidates):
@@ -138,8 +137,7 @@ def write_summaries(run: Run, train_time: float, returns_of: dict[str, list | No
             "wall_time_s": train_time, "iterations_per_s": run.iteration / train_time,
             "frames_per_s": run.frames / k_members / train_time, "versions": versions(),
         }
-        if cfg.env.get("atari") is not None:  # Mnih et al.'s random and human references (rlpipe/atari.py)
-            summary["final_human_normalised"] = human_normalised(cfg.env.game, final["mean"])
+        summary.update(family_of(cfg.env).summary_extras(cfg.env, final["mean"]))  # Atari: human-normalised
         if k_members > 1:
             summary["run_members"] = k_members  # trained with the others in one process: the wall time is shared
         write_json(m.dir / "summary.json", summary)

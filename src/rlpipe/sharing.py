@@ -21,6 +21,7 @@ from omegaconf import DictConfig, OmegaConf
 from rlpipe.api import CONF_DIR, compose, one_line
 from rlpipe.config import saved_config
 from rlpipe.errors import AgentLoadError, ConfigError
+from rlpipe.observation_stats import policy_transforms
 from rlpipe.run_outputs import write_json
 from rlpipe.saved_agents import MODEL_FILE, PRETRAINED_DIR, SavedAgent, is_member_dir, load_agent, write_model_file
 from rlpipe.seeding import SEED_OFFSETS
@@ -66,7 +67,7 @@ def package(cfg: DictConfig) -> dict:
         from rlpipe.video import record_episodes
 
         video = record_episodes(saved.cfg.env, saved.agent.policy, out / "replay", episodes=cfg.video_episodes,
-                                seed=report["seed"], policy_transforms=saved.agent.env_transforms,
+                                seed=report["seed"], policy_transforms=policy_transforms(saved.agent),
                                 fps=max(1, round(30 / cfg.frame_step)), frame_step=cfg.frame_step,
                                 downscale=cfg.downscale, gif=cfg.video == "gif")
         report["video"] = {**video, "path": Path(video["path"]).name, "seed": report["seed"]}
@@ -239,6 +240,32 @@ def mean_reward(report: dict) -> str:
     return f"{report['mean']:.2f} +/- {report['std']:.2f}"
 
 
+def usage_section(pretrained: str | None, repo_id: str | None) -> list[str]:
+    """The card's "Usage": loading the folder (or the Hub repo) and playing an episode."""
+    folder = f'snapshot_download("{repo_id}")' if repo_id else '"path/to/this/folder"'
+    shipped = f'  # or, shipped with rlpipe: rlpipe.load_agent(pretrained="{pretrained}")' if pretrained else ""
+    return ["## Usage", "", "```python", "import rlpipe",
+            *(["from huggingface_hub import snapshot_download"] if repo_id else []), "",
+            f"agent = rlpipe.load_agent(run={folder}){shipped}", "env = agent.make_env()", "obs, _ = env.reset(seed=0)",
+            "agent.reset(); done = False", "while not done:",
+            "    obs, reward, terminated, truncated, _ = env.step(agent.act(obs))",
+            "    done = terminated or truncated", "```", ""]
+
+
+def files_section(saved: SavedAgent, video: dict | None) -> list[str]:
+    """The card's "Files": one line each."""
+    files = [f"- `{MODEL_FILE}`: the policy's weights"
+             + (" and the observation statistics it normalises by" if saved.agent.observation_stats is not None
+                else "") + " (safetensors: tensors only, nothing unpickled)",
+             "- `config.yaml`: the run's resolved config, which rebuilds the env and the networks",
+             f"- `{EVAL}`: the evaluation report (every episode's seed, return and length)"]
+    if video:
+        episodes = "one episode" if len(video["returns"]) == 1 else f"{len(video['returns'])} episodes"
+        files.append(f"- `{video['path']}`: {episodes} filmed from seed {video['seed']} (Gymnasium's renderer), "
+                     "return " + ", ".join(f"{r:.1f}" for r in video["returns"]))
+    return files
+
+
 def model_card(saved: SavedAgent, report: dict, command: str, notes: list[str], pretrained: str | None,
                repo_id: str | None) -> str:
     """README.md: YAML metadata (library, tags, the evaluation as model-index) and the card's body."""
@@ -246,7 +273,7 @@ def model_card(saved: SavedAgent, report: dict, command: str, notes: list[str], 
 
     algo, env_id = saved.cfg.algo.name, saved.cfg.env.name
     made = ", ".join(f"{k}={v}" for k, v in (saved.cfg.env.get("kwargs") or {}).items())
-    kwargs = f" (`gymnasium.make` with `{made}`)" if made else ""
+    kwargs, video = (f" (`gymnasium.make` with `{made}`)" if made else ""), report.get("video")
     data = ModelCardData(
         library_name="rlpipe", tags=["reinforcement-learning", "deep-reinforcement-learning", "rlpipe", "torchrl",
                                      env_id, algo],
@@ -263,18 +290,6 @@ def model_card(saved: SavedAgent, report: dict, command: str, notes: list[str], 
     origin = f"`pretrained={pretrained}`, shipped with rlpipe" if pretrained else f"the run's `{report['checkpoint']}`"
     iteration = "" if report["checkpoint_iteration"] is None else f" (iteration {report['checkpoint_iteration']})"
     again = "" if first == saved.cfg.seed + SEED_OFFSETS["test"] else f" seed={first}"
-    video = report.get("video")
-    folder = f'snapshot_download("{repo_id}")' if repo_id else '"path/to/this/folder"'
-    shipped = f'  # or, shipped with rlpipe: rlpipe.load_agent(pretrained="{pretrained}")' if pretrained else ""
-    files = [f"- `{MODEL_FILE}`: the policy's weights"
-             + (" and the observation statistics it normalises by" if saved.agent.observation_stats is not None
-                else "") + " (safetensors: tensors only, nothing unpickled)",
-             "- `config.yaml`: the run's resolved config, which rebuilds the env and the networks",
-             f"- `{EVAL}`: the evaluation report (every episode's seed, return and length)"]
-    if video:
-        episodes = "one episode" if len(video["returns"]) == 1 else f"{len(video['returns'])} episodes"
-        files.append(f"- `{video['path']}`: {episodes} filmed from seed {video['seed']} (Gymnasium's renderer), "
-                     "return " + ", ".join(f"{r:.1f}" for r in video["returns"]))
     body = [
         f"# {algo.upper()} agent for {env_id}",
         "",
@@ -296,26 +311,12 @@ def model_card(saved: SavedAgent, report: dict, command: str, notes: list[str], 
         "",
         " ".join(notes),
         "",
-        "## Usage",
-        "",
-        "```python",
-        "import rlpipe",
-        *(["from huggingface_hub import snapshot_download"] if repo_id else []),
-        "",
-        f"agent = rlpipe.load_agent(run={folder}){shipped}",
-        "env = agent.make_env()",
-        "obs, _ = env.reset(seed=0)",
-        "agent.reset(); done = False",
-        "while not done:",
-        "    obs, reward, terminated, truncated, _ = env.step(agent.act(obs))",
-        "    done = terminated or truncated",
-        "```",
-        "",
+        *usage_section(pretrained, repo_id),
         f"`python src/evaluate.py run=<this folder> episodes={n}{again}` repeats the evaluation above.",
         "",
         "## Files",
         "",
-        *files,
+        *files_section(saved, video),
         "",
         "## Config",
         "",

@@ -1,18 +1,18 @@
 """Classic-control envs as batched TorchRL `EnvBase`s on torch tensors (`env.backend: torch`).
 
 TorchRL's per-call cost is fixed, so stepping K members x N copies in one call pays off only if the
-physics of all copies is cheap: a Python loop over Gymnasium copies costs ~17 us per MountainCar
-copy. Here a step of every copy is a few array ops. TorchRL ships only `PendulumEnv` in this form,
-so these are ours.
+physics of all copies is cheap, and a Python loop over Gymnasium copies costs time per copy. Here a
+step of every copy is a few array ops (docs/implementation.md, "Torch-native classic-control envs",
+"Squares as libm's pow"). TorchRL ships only `PendulumEnv` in this form, so these are ours.
 
 Each env reproduces Gymnasium's exactly, and `tests/test_torch_envs.py` checks it step by step:
 - the state is float64 and every update is Gymnasium's expression in Gymnasium's order, with its
   rounding: Acrobot's squares are libm's pow, as NumPy's scalar `x**2` is, not x * x (`_square`);
 - on the CPU the physics runs in NumPy on views of the state tensors: bitwise Gymnasium's (torch's
-  float64 `cos` differs from libm's in ~0.2% of arguments), and a step of a few copies costs a
-  quarter of the same ops in torch (measured, MountainCar x 4 copies: 26 against 108 us), where
-  TorchRL's per-call cost already dominates; on other devices it runs in torch, as the same code
-  (each env's `dynamics` takes the array module, `np` or `torch`);
+  float64 `cos` differs from libm's in the last bit for some arguments), and for a few copies a
+  NumPy step costs less than the same ops in torch, where TorchRL's per-call cost already
+  dominates; on other devices it runs in torch, as the same code (each env's `dynamics` takes the
+  array module, `np` or `torch`);
 - each copy owns a numpy Generator seeded as Gymnasium seeds an env (`seeding.np_random`), and
   draws its reset state as Gymnasium's `reset` does, so the same seeds give the same episodes;
 - the time limit truncates as Gymnasium's `TimeLimit` (`truncated` once `max_episode_steps`
@@ -265,12 +265,10 @@ def _twos(shape: tuple[int, ...]) -> np.ndarray:
 
 def _square(xp: ModuleType, x):
     """Gymnasium's `x**2` of a NumPy float64 scalar, elementwise: libm's pow(x, 2.0), which is not x * x.
-    It rounds wrong in ~0.09% of arguments (glibc: 174 of 200,000 uniform in [-10, 10]), an ulp of a
-    float64 that Acrobot's chaos grows to a float32 ulp of the observation a few hundred steps later
-    (measured, 8 copies x 5,000 random steps: 81 observations off by 1-2 ulps). An array's `x**2` and
-    `np.power(x, 2.0)` take NumPy's fast path to x * x; an array exponent gets pow per element, cached
-    (measured, Acrobot's dynamics against x * x: 4 copies 567 against 548 us, 1,024 copies 1.94 against
-    1.33 ms). Torch (off the CPU, where the port is not bitwise anyway): x * x."""
+    For some arguments glibc's pow rounds differently from x * x, by an ulp of a float64 that Acrobot's
+    chaos grows to a float32 ulp of the observation a few hundred steps later. An array's `x**2` and
+    `np.power(x, 2.0)` take NumPy's fast path to x * x; an array exponent gets pow per element, cached,
+    at a small cost over x * x. Torch (off the CPU, where the port is not bitwise anyway): x * x."""
     if xp is not np:
         return x * x
     if _power_is_libm():

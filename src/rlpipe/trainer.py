@@ -1,6 +1,6 @@
 """The generic trainer: collector -> (replay buffer) -> loss -> optimizer -> target update ->
-schedules -> evaluation / logging / checkpoints. It knows no algorithm by name; an algorithm module
-(`rlpipe.algos.ALGORITHMS[cfg.algo.name]`) builds the `Agent` it drives.
+schedules -> evaluation / logging / checkpoints. It knows no algorithm by name; the algorithm's
+builder (its spec in rlpipe/algos/) builds the `Agent` it drives.
 
 `num_seeds=K` trains K independent members of one recipe in this process (rlpipe/members.py): the
 agent's networks are stacked, the envs hold every member's copies, and each member gets its own
@@ -8,8 +8,9 @@ outputs in `seed_<s>/`. One seed (K=1) writes them into the run directory itself
 
 `train` reads in three phases: `setup` (envs, agent, collector, outputs; or a resumed checkpoint),
 `loop` (the training iterations), `finish` (rlpipe/selection.py: the final evaluation of the last,
-best and validated weights, and each member's summary). The gradient step is rlpipe/update.py's,
-the run directory and checkpoints rlpipe/run_dir.py's, `init_from` rlpipe/transfer.py's.
+best and validated weights, and each member's summary). The run's state is rlpipe/run.py's, the
+gradient step rlpipe/update.py's, the run directory and its checkpoints rlpipe/run_directory.py's,
+`init_from` rlpipe/transfer.py's.
 """
 
 from __future__ import annotations
@@ -19,11 +20,9 @@ import sys
 import threading
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
 from functools import partial
 from pathlib import Path
 from types import SimpleNamespace
-from typing import Any
 
 import torch
 from hydra.utils import instantiate
@@ -33,12 +32,13 @@ from tqdm import tqdm
 from rlpipe import observation_stats, run_directory, running_norm, trackers
 from rlpipe.agent import Agent
 from rlpipe.algos import make_agent
-from rlpipe.atari import end_of_life
+from rlpipe.collectors import collector_batches
 from rlpipe.config import check_config, compile_options
-from rlpipe.envs import make_env, observation_size
-from rlpipe.errors import CollectorFailed, ConfigError, TrainingDiverged, TrainingInterrupted, TrainingStopped
-from rlpipe.evaluation import episode_returns, episode_std, evaluation_seeds, random_policy
-from rlpipe.members import member_state_dict, workers_to_member_major
+from rlpipe.envs import family_of, make_env, observation_size
+from rlpipe.errors import ConfigError, TrainingDiverged, TrainingInterrupted, TrainingStopped
+from rlpipe.evaluation import episode_returns, evaluation_seeds, random_policy
+from rlpipe.members import workers_to_member_major
+from rlpipe.run import Member, Run
 from rlpipe.run_directory import last_checkpoint
 from rlpipe.run_outputs import RUN_LOG, MetricsLog, versions
 from rlpipe.seeding import SEED_OFFSETS, purpose_seeds, seed_everything, seeds_of
@@ -71,114 +71,6 @@ class StopRequest:
     def __exit__(self, *exc):
         for s, handler in self._previous.items():
             signal.signal(s, handler)
-
-
-def collector_batches(collector, where):
-    """The collector's batches; a collector that fails (a worker process or Ray actor that died)
-    becomes one `CollectorFailed` naming the iteration and the last good checkpoint."""
-    batches = iter(collector)
-    while True:
-        try:
-            batch = next(batches)
-        except StopIteration:
-            return
-        except Exception as err:
-            iteration, checkpoint = where()
-            reason = str(err).strip().splitlines()[0] if str(err).strip() else ""
-            raise CollectorFailed(f"the collector failed after iteration {iteration} ({type(err).__name__}: "
-                                  f"{reason}); the last good checkpoint is {checkpoint}") from err
-        yield batch
-
-
-@dataclass
-class Member:
-    """One member's outputs and bookkeeping: its seed, directory, metrics and best evaluation."""
-
-    seed: int
-    dir: Path
-    metrics: MetricsLog | None = None
-    logger: Any = None
-    # The best evaluations' weights, best first: trainer.validation_candidates of them for
-    # `final_policy=validated`, else the best alone. Each {"eval_return_mean", "iteration", "policy"}.
-    candidates: list[dict] = field(default_factory=list)
-
-    @property
-    def best(self) -> dict:
-        return self.candidates[0] if self.candidates else {"eval_return_mean": -float("inf"), "iteration": None,
-                                                           "policy": None}
-
-
-@dataclass
-class Run:
-    """What the three phases share."""
-
-    cfg: DictConfig
-    t: SimpleNamespace  # trainer settings as plain attributes: read every iteration
-    dir: Path
-    agent: Agent
-    collector: Any
-    eval_env: Any
-    members: list[Member]
-    update: Any
-    warmup_frames: int
-    iteration: int = 0
-    frames: int = 0  # all members' frames
-    eval_mean: torch.Tensor | None = None  # [K], the last periodic evaluation
-    eval_std: torch.Tensor | None = None
-    random_return: list[float] | None = None
-    start: float = 0.0
-    stopped_by: str | None = None  # a signal's name, or "on_evaluate"
-    # Called after every periodic evaluation with (iteration, each member's mean return); a true
-    # result stops the run there (a search's pruner, rlpipe/search.py).
-    on_evaluate: Callable[[int, list[float]], bool] | None = None
-    advantage: Any = None  # rlpipe.update.make_advantage: the agent's, compiled with the update
-    _solo: Any = None
-
-    @property
-    def ckpt_dir(self) -> Path:
-        return self.dir / "checkpoints"
-
-    @property
-    def seeds(self) -> list[int]:
-        return [m.seed for m in self.members]
-
-    def evaluate(self) -> None:
-        """The periodic greedy evaluation of every member; keeps each member's best weights (its candidates)."""
-        continued = self.t.eval_seeds == "continued"
-        seeds = None if continued else evaluation_seeds(self.seeds, self.iteration, self.t.eval_episodes)
-        returns = episode_returns(self.eval_env, self.agent.policy, self.cfg.env.max_episode_steps, seeds,
-                                  to_limit=continued)
-        returns = returns.reshape(len(self.members), -1)
-        self.eval_mean, self.eval_std = returns.mean(1), episode_std(returns, 1)
-        RUN_LOG.info(f"iteration {self.iteration}: eval return " + ", ".join(
-            f"{m:.1f}" for m in self.eval_mean.tolist()) + (f" (seeds {self.seeds})" if len(self.members) > 1 else ""))
-        keep = self.t.validation_candidates if self.t.final_policy == "validated" else 1
-        for k, member in enumerate(self.members):
-            mean = self.eval_mean[k].item()
-            if len(member.candidates) < keep or mean > member.candidates[-1]["eval_return_mean"]:
-                member.candidates.append({"eval_return_mean": mean, "iteration": self.iteration,  # small copies
-                                          "policy": member_state_dict(self.agent.policy, k),
-                                          "networks": self.agent.member_networks(k),
-                                          **running_norm.candidate_snapshot(self.agent, k)})
-                # stable: of equal evaluations the earlier stays ahead (the first maximum is the best)
-                member.candidates = sorted(member.candidates, key=lambda c: -c["eval_return_mean"])[:keep]
-        if self.on_evaluate is not None and self.on_evaluate(self.iteration, self.eval_mean.tolist()):
-            self.stopped_by = "on_evaluate"
-
-    def checkpoint(self) -> None:
-        run_directory.checkpoint(self)
-
-    def solo_policy(self, k: int):
-        """Member k's current policy as the one-seed network (videos: an env of one copy)."""
-        if len(self.members) == 1:
-            return self.agent.policy
-        if self._solo is None:
-            env = make_env(self.cfg.env, train=True, seed=self.members[0].seed)
-            self._solo = make_agent(self.cfg.algo, env, iterations=1,
-                                                           device=self.cfg.get("device", "cpu")).policy
-            env.close()
-        self._solo.load_state_dict(member_state_dict(self.agent.policy, k))
-        return self._solo
 
 
 def train(cfg: DictConfig, run_dir: Path, resume: bool = False, member_seeds: list[int] | None = None,
@@ -232,8 +124,9 @@ def setup(cfg: DictConfig, run_dir: Path, resume: bool, member_seeds: list[int] 
     if refill:
         print(f"resume: the replay buffer of iteration {resumed['iteration']} is not kept (only the newest "
               "checkpoint's is): random actions refill it first", file=sys.stderr)
-    if agent.env_transforms is not None:  # built before the agent: building it later shifts the seeds' streams
-        for transform in agent.env_transforms():
+    evaluation_transforms = observation_stats.policy_transforms(agent)
+    if evaluation_transforms is not None:  # the env is built before the agent: later would shift the seeds' streams
+        for transform in evaluation_transforms():
             eval_env.append_transform(transform)
     done = (resumed["iteration"], resumed["frames"]) if resumed is not None else (0, 0)
     collector, warmup_frames = build_collector(cfg, agent, seeds, t.iterations, *done, refill)
@@ -245,9 +138,22 @@ def setup(cfg: DictConfig, run_dir: Path, resume: bool, member_seeds: list[int] 
     RUN_LOG.info(f"{'resuming' if resume else 'training'} algo={cfg.algo.name} on {cfg.env.name} "
                  f"({cfg.env.get('backend', 'gymnasium')} backend), seeds {seeds}, {t.iterations} iterations of "
                  f"{per_member} frames per member, device {device}, in {run_dir}")
-    # Resumed: rows logged after the checkpoint are dropped, as those iterations run again.
-    columns = [*loss_terms(agent.loss), *agent.metrics()]
-    loggers = trackers.open_trackers(cfg.logger, run_dir, seeds, [m.dir for m in members],
+    open_outputs(run, resumed)
+    if resumed is None:
+        first_evaluation(run)
+    else:
+        run.load_state_dict(resumed)
+        if refill:  # the warm-up runs again from here (frames count it; iterations are unchanged)
+            run.warmup_frames += run.frames
+    return run
+
+
+def open_outputs(run: Run, resumed: dict | None) -> None:
+    """Each member's tracker run and metrics.csv. Resumed: rows logged after the checkpoint are
+    dropped, as those iterations run again, and the tracker runs go on."""
+    cfg, members = run.cfg, run.members
+    columns = [*loss_terms(run.agent.loss), *run.agent.metrics()]
+    loggers = trackers.open_trackers(cfg.logger, run.dir, run.seeds, [m.dir for m in members],
                                      {**OmegaConf.to_container(cfg, resolve=True), "versions": versions()},
                                      resumed.get("trackers") if resumed is not None else None)
     for m, logger in zip(members, loggers, strict=True):
@@ -255,23 +161,21 @@ def setup(cfg: DictConfig, run_dir: Path, resume: bool, member_seeds: list[int] 
         m.metrics = MetricsLog(m.dir / "metrics.csv", m.logger, extra_columns=columns,
                                keep_until_iteration=resumed["iteration"] if resumed is not None else None)
 
-    if resumed is None:
-        if t.eval_seeds == "continued":  # builds before aa68dab: the random actions drew from the run's stream
-            random_returns = episode_returns(eval_env, random_policy(eval_env), cfg.env.max_episode_steps,
-                                             to_limit=True)
-        else:
-            with torch.random.fork_rng():  # the random actions leave the run's stream as it was
-                random_returns = episode_returns(eval_env, random_policy(eval_env), cfg.env.max_episode_steps,
-                                                 evaluation_seeds(seeds, 0, t.eval_episodes))
-        run.random_return = random_returns.reshape(len(seeds), -1).mean(1).tolist()
-        run.evaluate()
-        run.start = time.perf_counter()
-        log_row(run, None, evaluated=True, wall_time=0.0, rate=None)
+
+def first_evaluation(run: Run) -> None:
+    """A new run's iteration 0: the random policy's return (the baseline of every report), then the
+    untrained agent's evaluation, its metrics row, and the clock's start."""
+    t, eval_env, max_steps = run.t, run.eval_env, run.cfg.env.max_episode_steps
+    if t.eval_seeds == "continued":  # older builds' protocol: the random actions drew from the run's stream
+        random_returns = episode_returns(eval_env, random_policy(eval_env), max_steps, to_limit=True)
     else:
-        run_directory.restore(run, resumed)
-        if refill:  # the warm-up runs again from here (frames count it; iterations are unchanged)
-            run.warmup_frames += run.frames
-    return run
+        with torch.random.fork_rng():  # the random actions leave the run's stream as it was
+            random_returns = episode_returns(eval_env, random_policy(eval_env), max_steps,
+                                             evaluation_seeds(run.seeds, 0, t.eval_episodes))
+    run.random_return = random_returns.reshape(len(run.members), -1).mean(1).tolist()
+    run.evaluate()
+    run.start = time.perf_counter()
+    log_row(run, None, evaluated=True, wall_time=0.0, rate=None)
 
 
 def build_agent(cfg: DictConfig, spec_env, seeds: list[int], iterations: int, resumed: dict | None) -> Agent:
@@ -281,10 +185,7 @@ def build_agent(cfg: DictConfig, spec_env, seeds: list[int], iterations: int, re
     agent: Agent = make_agent(cfg.algo, spec_env, iterations=iterations,
                                                 seeds=seeds if len(seeds) > 1 else None,
                                                 device=cfg.get("device", "cpu"))
-    lives = end_of_life(spec_env)
-    if lives is not None:  # Atari's training env: a lost life ends the value targets' episode (rlpipe/atari.py)
-        for reader in agent.episode_end_readers or [agent.loss]:
-            lives.register_keys(reader)
+    family_of(cfg.env).prepare_agent(agent, spec_env)  # the env family's hook (Atari: its end-of-life keys)
     size = observation_size(spec_env)
     spec_env.close()
     stats = None
@@ -317,7 +218,8 @@ def build_collector(cfg: DictConfig, agent: Agent, seeds: list[int], iterations:
     num_workers = cfg.collector.get("num_workers", 1)
     train_seeds = purpose_seeds(seeds, "train")
     env_factories = [partial(make_env, cfg.env, train=True, seed=[s + w * cfg.env.num_envs for s in train_seeds],
-                             policy_transforms=running_norm.training_transforms(agent), device=cfg.get("device", "cpu"))
+                             policy_transforms=observation_stats.policy_transforms(agent, training=True),
+                             device=cfg.get("device", "cpu"))
                      for w in range(num_workers)]
     frames_per_batch = agent.frames_per_batch * num_workers
     postproc = agent.postproc
@@ -399,7 +301,7 @@ def loop(run: Run) -> None:
                 video = record_episodes(run.cfg.env, run.solo_policy(0),
                                         m.dir / "videos" / f"iter_{run.iteration:08d}", episodes=1,
                                         seed=m.seed + SEED_OFFSETS["video"],
-                                        policy_transforms=observation_stats.member_transforms(agent, 0))
+                                        policy_transforms=observation_stats.policy_transforms(agent, member=0))
                 trackers.log_video(m.logger, video["path"], run.frames // len(run.members))
             if run.iteration % t.checkpoint_every == 0 and run.iteration < t.iterations:
                 run.checkpoint()

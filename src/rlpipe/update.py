@@ -1,5 +1,6 @@
 """The gradient step: loss -> backward -> (per-member clipping) -> optimizer -> target networks,
-the loss compiled.
+the loss compiled (the timings behind what is compiled and how: docs/implementation.md,
+"Compiling the update").
 
 Each member minimises the sum of the loss module's `loss*` terms, each reduced to that member's mean.
 The step returns every term per member as well, so that the metrics show the actor's, critic's,
@@ -19,9 +20,8 @@ from rlpipe.members import clip_grad_norm_per_member, member_loss
 def compile_step(fn, options: dict | None = None, module_guards: bool = True, backend: str = "inductor", **kwargs):
     """`torch.compile`; with `module_guards=False`, without Dynamo's guards on modules, where the
     trainer changes no module attribute between calls (parameters, buffers and schedules change in
-    place, as graph inputs): those guards were the costliest part of each call's check. Profiled at
-    PPO CartPole, PureJaxRL's config, K=16 (one core): 1.3 ms of a 12 ms gradient step and 0.19 ms
-    of each 1 ms rollout step, against 0.29 ms and 0.11 ms without them. Not for every loss:
+    place, as graph inputs): those guards were the costliest part of each call's check, in the
+    gradient step and in the compiled rollout's step alike. Not for every loss:
     DistributionalDQNLoss's graph breaks (`.item()`) then resumed on a stale frame
     (`tests/test_config.py::test_the_compiled_update_compiles_on_its_first_call_only[rainbow]`)."""
     if not module_guards:
@@ -61,8 +61,8 @@ def make_update(agent: Agent, compile: bool, compile_options: dict | None = None
 
     # Per-call Python overhead in the loss dominates at these network sizes, so the loss (its forward,
     # and through AOTAutograd its backward) is compiled. Only the loss: Dynamo will not trace
-    # `Optimizer.zero_grad`, and compiling the whole step split it into three graphs (measured for
-    # the DQN defaults: 1.01 ms per step whole, 0.75 ms loss-only with the algorithms' fused Adam).
+    # `Optimizer.zero_grad`, and compiling the whole step split it into three graphs, slower than the
+    # compiled loss with the algorithms' fused Adam.
     if compile:
         settle_lazy_attributes(agent.loss)
 
@@ -96,9 +96,9 @@ def make_update(agent: Agent, compile: bool, compile_options: dict | None = None
 
 def make_advantage(agent: Agent, compile: bool, compile_options: dict | None = None, backend: str = "inductor"):
     """The agent's per-batch advantage estimate (PPO's GAE), without gradients; compiled with the
-    update. Measured at PPO CartPole, PureJaxRL's config, K=16 members (one core): GAE over the
-    [64 copies, 128 steps] batch took 27.0 ms eagerly, most of it the critic on every observation and
-    next observation; 15 ms with PPO's critic compiled (rlpipe/algos/ppo.py)."""
+    update, as a graph of its own: most of GAE's time eagerly is the critic on every observation and
+    next observation, and that is what compiles; PPO's keeps TorchRL's GAE itself out of the graph
+    (rlpipe/algos/ppo/agent.py; docs/implementation.md, "GAE outside the compiled graph")."""
     if agent.advantage is None:
         return None
     estimate = (compile_step(agent.advantage, compile_options, agent.module_guards, backend) if compile
@@ -114,8 +114,8 @@ def make_advantage(agent: Agent, compile: bool, compile_options: dict | None = N
 def settle_lazy_attributes(loss: torch.nn.Module) -> None:
     """TorchRL's losses and value estimators fill some attributes on their first call (DQNLoss's
     `in_keys`, GAE's `vmap_randomness`). Compiled, that first call is traced with them unset and
-    the second call recompiles (measured: the recompile took 2.5 s for DQN; one more graph for A2C's
-    GAE). Reading them once first, eagerly, leaves nothing for the first call to fill."""
+    the second call recompiles (DQN's loss; one more graph for A2C's GAE). Reading them once first,
+    eagerly, leaves nothing for the first call to fill."""
     for module in loss.modules():
         for name in ("in_keys", "vmap_randomness"):
             if isinstance(getattr(type(module), name, None), property):

@@ -63,6 +63,6 @@ def make_agent(cfg: DictConfig, env: EnvBase, iterations: int, seeds: list[int] 
         updates_per_batch=cfg.updates_per_batch, max_grad_norm=cfg.max_grad_norm,
         # Recurrent actors need every env they act in to mark episode starts and hold their state.
         env_transforms=partial(recurrent_env_transforms, actor) if recurrent else None,
-        compilable=not recurrent,  # measured: recurrent mode recompiles per batch, ~1 update/s
+        compilable=not recurrent,  # compiled, recurrent mode recompiles on every batch
         postproc=bootstrap_from_last_state if cfg.bootstrap == "last_state" else None,
     )

@@ -17,7 +17,7 @@ from rlpipe.settings import (
 
 
 @dataclass
-class A2CConfig(AlgoConfig):  # rlpipe/algos/a2c.py: one update per batch of env.num_envs x num_steps frames
+class A2CConfig(AlgoConfig):  # rlpipe/algos/a2c/agent.py: one update per batch of env.num_envs x num_steps frames
     name: str = "a2c"
     updates_per_batch: int = setting(1, count(1))
     num_steps: int = setting(32, count(1))  # steps per env copy per update (the report's num_steps)

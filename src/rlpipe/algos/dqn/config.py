@@ -79,7 +79,7 @@ class QNetworkConfig(Checked):
 
 
 @dataclass
-class DQNConfig(ReplayAlgoConfig):  # rlpipe/algos/dqn.py; conf/tuned/dqn_<env>.yaml set the measured recipes
+class DQNConfig(ReplayAlgoConfig):  # rlpipe/algos/dqn/agent.py; conf/tuned/dqn_<env>.yaml set the tuned recipes
     name: str = "dqn"
     lr: float = setting(5e-4, above(0))
     lr_end_factor: float = redefault(AlgoConfig, "lr_end_factor", 0.1)

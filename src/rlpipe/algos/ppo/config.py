@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 from rlpipe.algos.shared_config import ActorConfig, AlgoConfig, CriticConfig
 from rlpipe.settings import (
@@ -10,6 +11,7 @@ from rlpipe.settings import (
     above,
     at_least,
     count,
+    need,
     nested,
     nullable,
     one_of,
@@ -20,7 +22,7 @@ from rlpipe.settings import (
 
 
 @dataclass
-class PPOConfig(AlgoConfig):  # rlpipe/algos/ppo.py; defaults: SB3's PPO; conf/tuned/ppo_<env>.yaml: RL Zoo's
+class PPOConfig(AlgoConfig):  # rlpipe/algos/ppo/agent.py; defaults: SB3's PPO; conf/tuned/ppo_<env>.yaml: RL Zoo's
     name: str = "ppo"
     num_steps: int = setting(2048, count(1))  # steps per env copy per batch (SB3's n_steps)
     num_epochs: int = setting(10, count(1))  # passes of shuffled minibatches over each batch
@@ -40,3 +42,10 @@ class PPOConfig(AlgoConfig):  # rlpipe/algos/ppo.py; defaults: SB3's PPO; conf/t
     encoder: str | None = setting(None, nullable(one_of("nature_cnn")))
     actor: ActorConfig = nested(ActorConfig, num_cells=[64, 64], lr=3e-4, activation="tanh")  # SB3's
     critic: CriticConfig = nested(CriticConfig, num_cells=[64, 64], lr=3e-4, activation="tanh")
+
+    def rules(self, root: Any, prefix: str) -> None:
+        need(self.actor.network == "mlp", f"{prefix}actor.network", self.actor.network,
+             "mlp for algo=ppo (shuffled minibatches cut the sequences a recurrent actor needs)")
+        frames = self.num_steps * root.env.num_envs
+        need(frames % self.batch_size == 0, f"{prefix}batch_size", self.batch_size,
+             f"a divisor of the frames each batch holds per member (algo.num_steps x env.num_envs = {frames})")

@@ -46,15 +46,12 @@ class MemberSACLoss(SACLoss):
             self._in_target = False
 
 
-def make_agent(cfg: DictConfig, env: EnvBase, iterations: int, seeds: list[int] | None = None,
-               device: str = "cpu") -> Agent:
-    """`iterations`: the trainer's, each `frames_per_batch` env steps and `updates_per_batch`
-    gradient steps. `seeds`: one per member (rlpipe/members.py); None: one agent from the global RNG."""
-    spec = continuous_action_spec(env)
-    members = 1 if seeds is None else len(seeds)
+def tanh_normal_actor_and_q(cfg: DictConfig, env: EnvBase, spec, seeds: list[int] | None):
+    """The tanh-Normal actor and the two Q-networks: actor first, then the Q-networks, each member's
+    from its own seed."""
     obs, act = observation_size(env), spec.shape[-1]
 
-    def networks():  # actor, then the two Q-networks: each member's from its own seed
+    def networks():
         q = [state_action_value_network(obs, act, cfg.critic.num_cells) for _ in range(2)]
         return nn.ModuleDict({"actor": mlp(obs, 2 * act, list(cfg.actor.num_cells)), "q": nn.ModuleList(q)})
 
@@ -66,13 +63,23 @@ def make_agent(cfg: DictConfig, env: EnvBase, iterations: int, seeds: list[int] 
                              TensorDictModule(extractor, ["params"], ["loc", "scale"])),
         in_keys=["loc", "scale"], spec=spec, distribution_class=TanhNormal,
         distribution_kwargs={"low": spec.space.low, "high": spec.space.high, "tanh_loc": False})
+    return actor, list(nets["q"])
+
+
+def make_agent(cfg: DictConfig, env: EnvBase, iterations: int, seeds: list[int] | None = None,
+               device: str = "cpu") -> Agent:
+    """`iterations`: the trainer's, each `frames_per_batch` env steps and `updates_per_batch`
+    gradient steps. `seeds`: one per member (rlpipe/members.py); None: one agent from the global RNG."""
+    spec = continuous_action_spec(env)
+    members = 1 if seeds is None else len(seeds)
+    actor, q_networks = tanh_normal_actor_and_q(cfg, env, spec, seeds)
 
     kwargs = dict(loss_function=cfg.loss_function, alpha_init=cfg.alpha_init, fixed_alpha=not cfg.learn_alpha,
                   target_entropy=cfg.target_entropy, num_qvalue_nets=2, action_spec=spec, delay_qvalue=True,
                   reduction="none", scalar_output_mode="exclude")
     # Unreduced: the trainer takes each member's mean (rlpipe.members.member_loss).
-    loss = (SACLoss(actor, list(nets["q"]), **kwargs) if members == 1 else
-            MemberSACLoss(actor, list(nets["q"]), members=members, **kwargs))
+    loss = (SACLoss(actor, q_networks, **kwargs) if members == 1 else
+            MemberSACLoss(actor, q_networks, members=members, **kwargs))
     loss.make_value_estimator(ValueEstimators.TD0, gamma=cfg.gamma)
     target_updater = SoftUpdate(loss, tau=cfg.tau)
     loss.to(device)
@@ -85,7 +92,7 @@ def make_agent(cfg: DictConfig, env: EnvBase, iterations: int, seeds: list[int] 
         groups.append({"params": [loss.log_alpha], "lr": cfg.alpha_lr})
     optimizer, schedules = adam_with_decay(groups, cfg.lr_end_factor, iterations * cfg.updates_per_batch)
     replay_buffer = transition_replay_buffer(cfg.buffer_size, cfg.batch_size, cfg.updates_per_batch, members,
-                                             device, n_steps=cfg.n_steps, gamma=cfg.gamma)
+                                             device, n_steps=cfg.n_steps, gamma=cfg.gamma, env=env)
     def member_minibatches(batch):
         # One draw of every update's rows, each minibatch [K, M]: the members' temperatures broadcast
         # over it (MemberSACLoss).

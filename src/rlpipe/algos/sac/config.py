@@ -40,7 +40,7 @@ class OUNoiseConfig(Checked):  # Ornstein-Uhlenbeck noise on the collected actio
 
 
 @dataclass
-class SACConfig(ActorCriticReplayConfig):  # rlpipe/algos/sac.py; SB3 SAC defaults; conf/tuned/sac_<env>.yaml: RL Zoo
+class SACConfig(ActorCriticReplayConfig):  # rlpipe/algos/sac/agent.py; SB3 defaults; conf/tuned/sac_<env>.yaml: RL Zoo
     name: str = "sac"
     learn_alpha: bool = True  # the entropy temperature is learned towards target_entropy
     alpha_init: float = setting(1.0, above(0))

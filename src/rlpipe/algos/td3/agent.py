@@ -44,8 +44,8 @@ class ScaledNoiseTD3Loss(TD3Loss):
     def actor_loss(self, tensordict: TensorDictBase) -> tuple[torch.Tensor, dict]:
         """-Q1(s, pi(s)), the first Q-network's alone (Fujimoto et al.'s, SB3's and CleanRL's actor
         loss). `TD3Loss.actor_loss` computes every Q-network on the actor's actions (vmapped) and keeps
-        the first: the second's forward and backward were wasted. Profiled at TD3 HalfCheetah, K=1
-        (torch.profiler, 100 updates): the vmapped Q-networks' `bmm` was 42% of the update's CPU time."""
+        the first: the second's forward and backward were wasted, and the vmapped Q-networks' `bmm`
+        was a large part of the update's CPU time."""
         weights = self._maybe_get_priority_weight(tensordict)
         acting = tensordict.select(*self.actor_network.in_keys, strict=False)
         with self.actor_network_params.to_module(self.actor_network, preserve_module_state=False):
@@ -98,7 +98,7 @@ def make_agent(cfg: DictConfig, env: EnvBase, iterations: int, seeds: list[int] 
          {"params": list(loss.qvalue_network_params.values(True, True)), "lr": cfg.critic.lr}],
         cfg.lr_end_factor, iterations * cfg.updates_per_batch)
     replay_buffer = transition_replay_buffer(cfg.buffer_size, cfg.batch_size, cfg.updates_per_batch, members,
-                                             device, n_steps=cfg.n_steps, gamma=cfg.gamma)
+                                             device, n_steps=cfg.n_steps, gamma=cfg.gamma, env=env)
     return Agent(
         policy=actor, collect_policy=collect_policy, loss=loss, optimizer=optimizer,
         frames_per_batch=cfg.frames_per_batch * members, updates_per_batch=cfg.updates_per_batch, members=members,

@@ -23,7 +23,7 @@ class TD3NetworkConfig(Checked):
 
 
 @dataclass
-class TD3Config(ActorCriticReplayConfig):  # rlpipe/algos/td3.py; defaults: SB3's TD3; DDPG: policy_delay=1,
+class TD3Config(ActorCriticReplayConfig):  # rlpipe/algos/td3/agent.py; defaults: SB3's TD3; DDPG: policy_delay=1,
     # target_policy_noise=0, num_qvalue_nets=1 (SB3's DDPG is that TD3)
     name: str = "td3"
     policy_delay: int = setting(2, count(1))  # critic steps per actor and target-network step
