@@ -47,6 +47,20 @@ def train(tree: Path, overrides: list[str], run_dir: Path) -> None:
                    cwd=tree, env=env, check=True, capture_output=True, text=True)
 
 
+def row(name: str, commits: dict, results: dict) -> dict:
+    """A benchmarks/results/move_identity/ row (benchmarks/tables.py renders the table)."""
+    return {
+        "table": "move_identity", "row": name,
+        "values": {"before / after": f"{commits['before']} / {commits['after']}",
+                   **{run: "identical" if r["identical"] else "**different**" for run, r in results.items()}},
+        "data": results, "command": " ".join(sys.argv), "commit": commits["after"],
+        "commit_source": "the after side's HEAD (its working tree, where uncommitted)",
+        "machine": "2-core AMD EPYC CPU box (AVX2, no AVX-512, no GPU), torch 2.13.0+cpu, torchrl 0.14.1",
+        "date": subprocess.run(["date", "+%F"], capture_output=True, text=True).stdout.strip(),
+        "tuned_on_these_seeds": False,
+    }
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("before", type=Path)
@@ -65,12 +79,10 @@ def main() -> None:
             results[name] = {"overrides": overrides + SHORT, "identical": same,
                              "rows": {m: len(r) for m, r in sides["after"].items()}}
             print(f"{name}: {'identical' if same else 'DIFFERENT'} ({results[name]['rows']})", flush=True)
-    commits = {side: subprocess.run(["git", "-C", str(tree), "rev-parse", "HEAD"], capture_output=True,
+    commits = {side: subprocess.run(["git", "-C", str(tree), "rev-parse", "--short", "HEAD"], capture_output=True,
                                     text=True).stdout.strip() for side, tree in (("before", args.before),
                                                                                   ("after", args.after))}
-    args.out.write_text(json.dumps({"commits": commits, "after_has_uncommitted_changes": bool(subprocess.run(
-        ["git", "-C", str(args.after), "status", "--porcelain", "src", "conf"], capture_output=True,
-        text=True).stdout.strip()), "runs": results}, indent=2) + "\n")
+    args.out.write_text(json.dumps(row(args.out.stem, commits, results), indent=2) + "\n")
     sys.exit(0 if all(r["identical"] for r in results.values()) else 1)
 
 

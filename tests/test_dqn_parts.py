@@ -103,12 +103,14 @@ def test_replay_draws_gather_the_same_rows_as_torchrls_storage():
 
 
 def test_dqn_refuses_continuous_actions():
+    """The registry's make_agent asks DQN's spec which action spaces it takes."""
+    from rlpipe.algos import make_agent
     from rlpipe.errors import ConfigError
 
     cfg = compose_config(["env=mountaincar", "env.num_envs=1", "env.name=MountainCarContinuous-v0",
                           "env.backend=gymnasium", "env.reward_shaping=null", "env.max_episode_steps=999"])
     env = make_env(cfg.env, train=True, seed=0)
-    with pytest.raises(ConfigError, match="discrete action space"):
+    with pytest.raises(ConfigError, match="algo=dqn needs a discrete action space; this env's actions are continuous"):
         make_agent(cfg.algo, env, iterations=10)
 
 

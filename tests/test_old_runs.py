@@ -73,7 +73,10 @@ def test_an_old_checkpoint_resumes_to_the_rows_and_returns_its_own_build_gave(tm
         summary = json.loads((m / "summary.json").read_text())
         for key in ("final_return_mean", "last_policy_return", "best_eval_policy_return", "best_eval_iteration",
                     "validated_policy_return", "validated_iteration", "iterations", "frames"):
-            assert summary[key] == old_summaries[m.name][key], key
+            before, now = old_summaries[m.name][key], summary[key]
+            if isinstance(before, dict):  # a report of the final returns: what this build adds is new (p5)
+                now = {k: now[k] for k in before}
+            assert now == before, key
 
 
 def test_plot_and_report_read_old_runs(tmp_path):

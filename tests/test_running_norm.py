@@ -79,7 +79,7 @@ def test_a_members_statistics_are_its_own_copies_alone():
 
 
 @pytest.mark.parametrize(("extra", "says"), [
-    (["algo=sac", "env=pendulum"], "algo='sac' is out of range: it must be a2c or ppo"),
+    (["algo=sac", "env=pendulum"], "algo='sac' is out of range: it must be an on-policy algorithm (a2c, ppo)"),
     (["collector.num_workers=2"], "collector.num_workers=2 is out of range: it must be 1"),
     (["env.observation_stats_steps=10"], "env.observation_stats_steps=10 is out of range: it must be 0"),
 ])
