@@ -134,3 +134,20 @@ def names_of_components(module: str) -> list[str]:
 @pytest.mark.parametrize("module", GENERIC)
 def test_the_generic_modules_name_no_env_family_or_algorithm(module):
     assert names_of_components(module) == []
+
+
+@pytest.mark.parametrize("module, names", [
+    ("rlpipe", ["train", "load_agent", "evaluate", "TrainResult", "TrainedAgent", "quiet_third_party"]),
+    ("rlpipe.schema", ["Config", "TrainerConfig", "EnvConfig", "DQNConfig", "A2CConfig", "PPOConfig", "SACConfig",
+                       "TD3Config", "QNetworkConfig", "ActorConfig", "setting", "Checked"]),
+    ("rlpipe.algos", ["make_agent", "ALGORITHMS"]),
+    ("rlpipe.algos.dqn", ["make_agent", "DQNConfig"]),
+    ("rlpipe.algos.a2c", ["make_agent", "bootstrap_from_last_state"]),
+    ("rlpipe.envs", ["make_env", "MountainCarShaping", "TruncationAsTermination", "observation_size"]),
+    ("rlpipe.atari", ["env_id", "games", "human_normalised", "make_gym_env", "END_OF_LIFE"]),
+])
+def test_moved_names_keep_their_public_import_paths(module, names):
+    import importlib
+
+    imported = importlib.import_module(module)
+    assert [n for n in names if not hasattr(imported, n)] == []
