@@ -1,4 +1,4 @@
-"""Stable-Baselines3 reference learning curves on Gymnasium's v5 MuJoCo tasks (issue 29's table): RL
+"""Stable-Baselines3 reference learning curves on Gymnasium's v5 MuJoCo tasks (docs/benchmarks.md, MuJoCo): RL
 Zoo's hyperparameters (hyperparams/{sac,td3}.yml `mujoco-defaults`: SB3's defaults with
 learning_starts 10,000, and for TD3 Gaussian action noise of std 0.1; hyperparams/ppo.yml's
 Hopper-v3 entry for PPO, with its VecNormalize), one seed, one torch thread, a
@@ -8,7 +8,7 @@ is measured. A checkpoint (model and replay buffer, SB3's own files) every `--ch
 steps lets `--resume` go on after a stop.
 
     pip install torch==2.13.0 "stable-baselines3==2.9.2" "gymnasium[mujoco]==1.4.0"
-    python benchmarks/sb3_mujoco.py sac HalfCheetah-v5 --steps 1000000 --out /path/to/sac_halfcheetah_0
+    python benchmarks/sb3_mujoco.py sac HalfCheetah-v5 --steps 100000 --seed 100 --eval-every 5000 --out /path/to/sac_halfcheetah_100
 
 SB3's checkpoints are pickles: resume only from files this script wrote on this machine.
 """
