@@ -8,7 +8,7 @@ is measured. A checkpoint (model and replay buffer, SB3's own files) every `--ch
 steps lets `--resume` go on after a stop.
 
     pip install torch==2.13.0 "stable-baselines3==2.9.2" "gymnasium[mujoco]==1.4.0"
-    python benchmarks/sb3_mujoco.py sac HalfCheetah-v5 --steps 100000 --seed 100 --eval-every 5000 --out /path/to/sac_halfcheetah_100
+    python benchmarks/sb3_mujoco.py sac HalfCheetah-v5 --steps 100000 --seed 100 --eval-every 5000 --out <dir>
 
 SB3's checkpoints are pickles: resume only from files this script wrote on this machine.
 """
