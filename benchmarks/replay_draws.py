@@ -21,6 +21,7 @@ import time
 
 import torch
 from tensordict import TensorDict
+from torchrl.envs import GymEnv
 
 from rlpipe.prioritized import PrioritizedMemberSampler
 from rlpipe.replay import TransitionStorage, transition_replay_buffer
@@ -28,7 +29,7 @@ from rlpipe.replay import TransitionStorage, transition_replay_buffer
 
 def filled_buffer(capacity: int, members: int, prioritized: bool):
     sampler = PrioritizedMemberSampler(members, capacity * members, alpha=0.6, beta=0.4) if prioritized else None
-    rb = transition_replay_buffer(capacity, 256, 1, members, "cpu", sampler=sampler)
+    rb = transition_replay_buffer(capacity, 256, 1, members, "cpu", GymEnv("MountainCar-v0"), sampler=sampler)
     chunk = 1000  # rows per member per write
     for _ in range(capacity // chunk):
         n = chunk * members

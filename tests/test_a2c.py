@@ -67,7 +67,7 @@ def test_report_bootstrap_uses_the_last_state_acted_in():
     with torch.no_grad():
         v_last, v_next = v(obs[1:2]).item(), v(obs[2:3]).item()
         assert v_last != v_next
-        correct, report = td.clone(), bootstrap_from_last_state(td)
+        correct, report = td.clone(), bootstrap_from_last_state(td, "observation")
         agent.loss.value_estimator(correct)
         agent.loss.value_estimator(report)
     assert torch.equal(td["next", "observation"], obs[1:])  # the collector's data is left alone

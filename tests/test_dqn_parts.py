@@ -199,7 +199,7 @@ def test_n_step_transitions_equal_hand_computed_returns(members):
     second = _random_rollout(env, steps, tensordict=first[..., -1]["next"].exclude("reward", "done", "terminated",
                                                                                     "truncated"))
     raw = torch.cat([first, second], -1)
-    buffer = transition_replay_buffer(800, 8, 1, members, "cpu", n_steps=n, gamma=gamma)
+    buffer = transition_replay_buffer(800, 8, 1, members, "cpu", env, n_steps=n, gamma=gamma)
     assert buffer.extend(first).numel() == 0  # all of it waits: its last n steps need the next batch
     buffer.extend(second)
     stored = buffer[:]
@@ -244,11 +244,11 @@ def test_n_step_window_survives_a_checkpoint(tmp_path):
     for _ in range(3):
         batches.append(_random_rollout(env, 4, tensordict=batches[-1][..., -1]["next"].exclude(
             "reward", "done", "terminated", "truncated")))
-    original = transition_replay_buffer(100, 4, 1, 1, "cpu", n_steps=5, gamma=0.9)
+    original = transition_replay_buffer(100, 4, 1, 1, "cpu", env, n_steps=5, gamma=0.9)
     for b in batches[:2]:
         original.extend(b)
     torch.save(original.state_dict(), tmp_path / "rb.pt")
-    restored = transition_replay_buffer(100, 4, 1, 1, "cpu", n_steps=5, gamma=0.9)
+    restored = transition_replay_buffer(100, 4, 1, 1, "cpu", env, n_steps=5, gamma=0.9)
     restored.load_state_dict(torch.load(tmp_path / "rb.pt", weights_only=True))
     for b in batches[2:]:
         original.extend(b)

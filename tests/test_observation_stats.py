@@ -21,7 +21,7 @@ PPO_STATS = [o for o in SMALL if not o.startswith("algo.")] + [
 def test_each_member_is_normalised_by_its_own_statistics():
     loc, scale = torch.tensor([[0.0, 1.0], [10.0, -1.0]]), torch.tensor([[1.0, 2.0], [5.0, 0.5]])
     obs = torch.arange(12.0).reshape(6, 2)  # 2 members x 3 copies, member-major
-    out = MemberObservationNorm(loc, scale)._apply_transform(obs)
+    out = MemberObservationNorm(loc, scale, "observation")._apply_transform(obs)
     torch.testing.assert_close(out[:3], (obs[:3] - loc[0]) / scale[0])
     torch.testing.assert_close(out[3:], (obs[3:] - loc[1]) / scale[1])
 

@@ -45,7 +45,7 @@ def make_agent(cfg, env, iterations, seeds=None, device="cpu"):
 
 
 SPEC = AlgorithmSpec(name="reinforce", config=ReinforceConfig, builder=f"{__name__}:make_agent", on_policy=True,
-                     action_spaces=("discrete",), warmup=False, compiled_rollout=False)
+                     action_spaces=("discrete",), compiled_rollout=False)
 
 
 @pytest.fixture(scope="module")

@@ -20,6 +20,7 @@ from torchrl.data import ReplayBuffer
 from torchrl.envs import Transform
 from torchrl.objectives import LossModule, TargetNetUpdater
 
+from rlpipe.envs.keys import EnvKeys
 from rlpipe.members import split_member_draw
 
 
@@ -78,6 +79,9 @@ class Agent:
     # Set by the trainer (rlpipe/running_norm.py, `env.running_norm`): each member's running
     # observation and return statistics, which the training env updates; None without.
     running_norm: Any = None
+    # Set by rlpipe.algos.make_agent: the keys of the env the agent was built for, which the envs
+    # it acts in (their normalisers) and evaluation read.
+    keys: EnvKeys | None = None
 
     def __post_init__(self):
         if self.policy_delay > 1 and self.critic_loss is None:

@@ -6,6 +6,8 @@ import torch
 from torchrl.envs import EnvBase, ExplorationType, set_exploration_type
 from torchrl.modules import RandomPolicy
 
+from rlpipe.envs.keys import env_keys
+
 
 @torch.no_grad()
 def run_episodes(env: EnvBase, policy, max_episode_steps: int, seed: list[int] | None = None,
@@ -29,13 +31,15 @@ def run_episodes(env: EnvBase, policy, max_episode_steps: int, seed: list[int] |
         lengths = torch.zeros(copies, dtype=torch.int64)
         terminated = torch.zeros(copies, dtype=torch.bool)
         finished = torch.zeros(copies, dtype=torch.bool)
+        keys = env_keys(env)
+        reward, done_key, terminated_key = (keys.next(k) for k in (keys.reward, keys.done, keys.terminated))
         for _ in range(max_episode_steps):
             td, next_td = env.step_and_maybe_reset(policy(td))
             running = ~finished
-            returns += td["next", "reward"].reshape(copies).double() * running
+            returns += td[reward].reshape(copies).double() * running
             lengths += running
-            done = td["next", "done"].reshape(copies)
-            terminated |= td["next", "terminated"].reshape(copies) & done & running
+            done = td[done_key].reshape(copies)
+            terminated |= td[terminated_key].reshape(copies) & done & running
             finished |= done
             if bool(finished.all()) and not to_limit:
                 break

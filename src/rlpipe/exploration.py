@@ -47,11 +47,11 @@ class EpsilonGreedyQPolicy(TensorDictSequential):
 
     def __init__(self, q_actor: TensorDictSequential, *explorers: EGreedyModule):
         super().__init__(q_actor, *explorers)
-        specs = [e.spec["action"] for e in explorers]
+        specs = [e.spec[e.action_key] for e in explorers]
         parts = list(q_actor.module)
         self.fused = (type(q_actor) is QValueActor and len(parts) == 2 and type(parts[1]) is QValueModule
                       and parts[1].action_space == "categorical" and parts[1].action_mask_key is None
-                      and list(parts[0].in_keys) == ["observation"] and list(parts[0].out_keys) == ["action_value"]
+                      and len(parts[0].in_keys) == 1 and list(parts[0].out_keys) == ["action_value"]
                       and all(e.action_key == "action" and e.action_mask_key is None for e in explorers)
                       and all(isinstance(s, Categorical) and s.mask is None and s.dtype == torch.long for s in specs))
         self.explorers = explorers
@@ -59,12 +59,12 @@ class EpsilonGreedyQPolicy(TensorDictSequential):
     def forward(self, tensordict: TensorDictBase, *args, **kwargs) -> TensorDictBase:
         if not self.fused or args or kwargs:
             return super().forward(tensordict, *args, **kwargs)
-        values = self.module[0].module[0].module(tensordict.get("observation"))
+        values = self.module[0].module[0].module(tensordict.get(self.module[0].module[0].in_keys[0]))
         action = values.argmax(-1)
         chosen = values.gather(-1, action.unsqueeze(-1))
         if exploration_type() in (ExplorationType.RANDOM, None):  # where EGreedyModule explores
             for explorer in self.explorers:  # drawn where EGreedyModule draws them (its eps's, its spec's device)
-                spec = explorer.spec["action"]  # read each call: moving the module to a device may replace it
+                spec = explorer.spec[explorer.action_key]  # each call: a device move may replace it
                 explore = torch.rand(tensordict.shape, device=explorer.eps.device) < explorer.eps
                 uniform = torch.randint(0, spec.space.n, action.shape, device=spec.device, dtype=spec.dtype)
                 action = torch.where(explore, uniform.to(explorer.eps.device), action)

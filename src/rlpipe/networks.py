@@ -146,13 +146,13 @@ class Concat(nn.Module):
         return torch.cat([observation, action], -1)
 
 
-def state_action_value_network(observations: int, actions: int, num_cells: list[int]):
+def state_action_value_network(observations: int, actions: int, num_cells: list[int], in_keys: list):
     """Q(s, a) for continuous actions (SAC's and TD3's critics): an MLP on [observation, action]
-    writing `state_action_value`, the key TorchRL's SACLoss and TD3Loss read."""
+    (`in_keys`, the env's) writing `state_action_value`, the key TorchRL's SACLoss and TD3Loss read."""
     from tensordict.nn import TensorDictModule, TensorDictSequential
 
     return TensorDictSequential(
-        TensorDictModule(Concat(), ["observation", "action"], ["observation_action"]),
+        TensorDictModule(Concat(), list(in_keys), ["observation_action"]),
         TensorDictModule(mlp(observations + actions, 1, list(num_cells)), ["observation_action"],
                          ["state_action_value"]))
 

@@ -17,6 +17,7 @@ from functools import partial
 
 import torch
 from omegaconf import DictConfig
+from tensordict.utils import NestedKey
 from torchrl.envs import ObservationNorm, Transform
 
 from rlpipe import running_norm
@@ -31,8 +32,8 @@ class MemberObservationNorm(ObservationNorm):
     ([K, 1], or None): the normalised values are clipped to +-clip (running statistics', frozen:
     rlpipe/running_norm.py)."""
 
-    def __init__(self, loc: torch.Tensor, scale: torch.Tensor, clip: torch.Tensor | None = None):
-        super().__init__(loc=loc, scale=scale, in_keys=["observation"], standard_normal=True)
+    def __init__(self, loc: torch.Tensor, scale: torch.Tensor, key: NestedKey, clip: torch.Tensor | None = None):
+        super().__init__(loc=loc, scale=scale, in_keys=[key], standard_normal=True)
         self.clip = clip
 
     def _apply_transform(self, obs: torch.Tensor) -> torch.Tensor:
@@ -48,32 +49,33 @@ class MemberObservationNorm(ObservationNorm):
 def measure(env_cfg: DictConfig, seeds: list[int], steps: int) -> dict[str, torch.Tensor]:
     """Each member's observation mean and std over `steps` random steps of its `env_cfg.num_envs`
     training copies (seeded as training seeds them); episodes reset as they end. {"loc", "scale"}: [K, D]."""
-    from rlpipe.envs import is_discrete, make_env
+    from rlpipe.envs import env_keys, is_discrete, make_env
 
     env = make_env(env_cfg, train=True, seed=seeds)
+    keys = env_keys(env)
     spec = env.action_spec
     copies = env_cfg.num_envs
     draws = [torch.Generator().manual_seed(s) for s in seeds]  # member k's actions: its seed's alone
     event = spec.shape[len(env.batch_size):]  # one copy's action shape
     td = env.reset()
-    seen = [td["observation"].reshape(len(seeds), copies, -1)]
+    seen = [td[keys.observation].reshape(len(seeds), copies, -1)]
     for _ in range(steps):
         u = torch.cat([torch.rand((copies, *event), generator=g) for g in draws])
         if is_discrete(spec):
             action = (u * spec.space.n).long().clamp_max(spec.space.n - 1)
         else:
             action = spec.space.low + (spec.space.high - spec.space.low) * u
-        td["action"] = action.reshape(spec.shape).to(spec.dtype)
+        td[keys.action] = action.reshape(spec.shape).to(spec.dtype)
         _, td = env.step_and_maybe_reset(td)
-        seen.append(td["observation"].reshape(len(seeds), copies, -1))
+        seen.append(td[keys.observation].reshape(len(seeds), copies, -1))
     env.close()
     obs = torch.stack(seen, 1).reshape(len(seeds), -1, seen[0].shape[-1]).double()
     return {"loc": obs.mean(1).float(), "scale": obs.std(1).clamp_min(MIN_SCALE).float()}
 
 
-def _transforms(loc: torch.Tensor, scale: torch.Tensor, clip: torch.Tensor | None,
+def _transforms(loc: torch.Tensor, scale: torch.Tensor, clip: torch.Tensor | None, key: NestedKey,
                 algorithm: Callable | None) -> list[Transform]:
-    return [MemberObservationNorm(loc, scale, clip), *(algorithm() if algorithm is not None else [])]
+    return [MemberObservationNorm(loc, scale, key, clip), *(algorithm() if algorithm is not None else [])]
 
 
 def attach(agent: Agent, stats: dict[str, torch.Tensor]) -> None:
@@ -91,14 +93,14 @@ def policy_transforms(agent: Agent, training: bool = False,
     algorithm = agent.env_transforms
     if agent.running_norm is not None:
         members = None if member is None else slice(member, member + 1)
-        return partial(running_norm.transforms, agent.running_norm, training, members, algorithm)
+        return partial(running_norm.transforms, agent.running_norm, training, members, agent.keys, algorithm)
     if agent.observation_stats is None:
         return algorithm
     pick = slice(None) if member is None else slice(member, member + 1)
     stats = agent.observation_stats
     clip = stats.get("clip")
     return partial(_transforms, stats["loc"][pick], stats["scale"][pick], None if clip is None else clip[pick],
-                   algorithm)
+                   agent.keys.observation, algorithm)
 
 
 def member_stats(agent: Agent, k: int) -> dict[str, torch.Tensor] | None:

@@ -7,6 +7,7 @@ from __future__ import annotations
 import torch
 from omegaconf import DictConfig
 from tensordict.nn import TensorDictModule, TensorDictModuleBase, TensorDictSequential
+from tensordict.utils import NestedKey
 from torch import nn
 from torch.distributions import Categorical
 from torch.nn import functional as F
@@ -22,7 +23,7 @@ from torchrl.modules import (
 )
 from torchrl.modules.utils import get_primers_from_module
 
-from rlpipe.envs import is_discrete, observation_size
+from rlpipe.envs import env_keys, is_discrete, observation_size
 from rlpipe.errors import ConfigError
 from rlpipe.members import build_members
 from rlpipe.networks import ACTIVATIONS, ENCODERS, mlp, trunk
@@ -82,7 +83,7 @@ class GaussianHeads(nn.Module):
 RECURRENT = {"lstm": LSTMModule, "gru": GRUModule}
 
 
-def make_body(cfg: DictConfig, obs: int, in_key: str = "observation") -> TensorDictModuleBase:
+def make_body(cfg: DictConfig, obs: int, in_key: NestedKey) -> TensorDictModuleBase:
     """`in_key` (the observation, or a shared encoder's `hidden`) -> features. `mlp`: layers of
     widths `num_cells` (`activation`: relu, the report's, or tanh, SB3's default for PPO). `lstm`/`gru`:
     the first hidden layer becomes a recurrent cell of that width (its state is carried by the env
@@ -98,9 +99,10 @@ def make_body(cfg: DictConfig, obs: int, in_key: str = "observation") -> TensorD
 
 
 def make_actor(cfg: DictConfig, env: EnvBase, in_features: int | None = None,
-               in_key: str = "observation") -> ProbabilisticActor:
+               in_key: NestedKey | None = None) -> ProbabilisticActor:
     """`in_features`, `in_key`: what the body reads (default: the env's observation)."""
-    spec = env.full_action_spec_unbatched["action"]
+    spec = env.full_action_spec_unbatched[env.action_key]
+    in_key = env_keys(env).observation if in_key is None else in_key
     fits = "categorical" if is_discrete(spec) else "normal"
     if cfg.distribution not in ("auto", fits):
         raise ConfigError(f"algo.actor.distribution={cfg.distribution} does not fit this env's "
@@ -113,13 +115,14 @@ def make_actor(cfg: DictConfig, env: EnvBase, in_features: int | None = None,
     if fits == "categorical":
         head = TensorDictModule(nn.Linear(width, int(spec.n)), ["features"], ["logits"])
         one_hot = spec.__class__.__name__.startswith("OneHot")
-        return ProbabilisticActor(TensorDictSequential(body, head), in_keys=["logits"], spec=spec, return_log_prob=True,
+        return ProbabilisticActor(TensorDictSequential(body, head), in_keys=["logits"], out_keys=[env.action_key],
+                                  spec=spec, return_log_prob=True,
                                   distribution_class=OneHotCategorical if one_hot else Categorical)
     heads = GaussianHeads(width, spec.shape[-1], cfg.min_scale, spec.space.low, spec.space.high,
                           cfg.get("scale", "state"), cfg.get("log_scale_init", 0.0))
     head = TensorDictModule(heads, ["features"], ["loc", "scale"])
-    return ProbabilisticActor(TensorDictSequential(body, head), in_keys=["loc", "scale"], spec=spec,
-                              distribution_class=IndependentNormal, return_log_prob=True)
+    return ProbabilisticActor(TensorDictSequential(body, head), in_keys=["loc", "scale"], out_keys=[env.action_key],
+                              spec=spec, distribution_class=IndependentNormal, return_log_prob=True)
 
 
 def actor_critic(cfg: DictConfig, env: EnvBase, seeds: list[int] | None) -> tuple[ProbabilisticActor, ValueOperator]:
@@ -130,15 +133,15 @@ def actor_critic(cfg: DictConfig, env: EnvBase, seeds: list[int] | None) -> tupl
     and the value head alone, which reads the `hidden` that the policy wrote into the same
     tensordict (a loss runs the actor first), so the encoder runs once per minibatch, not twice
     (as TorchRL's PPO Atari example does). `state_value_fn` gives the whole value function."""
-    encoder_name = cfg.get("encoder")
-    if encoder_name is None and env.observation_spec["observation"].dtype == torch.uint8:
+    encoder_name, observation = cfg.get("encoder"), env_keys(env).observation
+    if encoder_name is None and env.observation_spec[observation].dtype == torch.uint8:
         raise ConfigError("pixel observations (uint8 frames) need an image encoder: algo.encoder=nature_cnn")
-    in_key = "hidden" if encoder_name else "observation"
+    in_key = "hidden" if encoder_name else observation
 
     def networks():
         nets = {}
         if encoder_name:
-            frames = env.observation_spec["observation"].shape[-3:]
+            frames = env.observation_spec[observation].shape[-3:]
             nets["encoder"] = ENCODERS[encoder_name](frames[0], frames[-1])
             if cfg.get("init", "torch_default") == "orthogonal":
                 orthogonal_init(nets["encoder"], output_gain=2 ** 0.5)
@@ -155,7 +158,7 @@ def actor_critic(cfg: DictConfig, env: EnvBase, seeds: list[int] | None) -> tupl
     critic = ValueOperator(nets["critic"], in_keys=[in_key])
     if not encoder_name:
         return nets["actor"], critic
-    shared = ActorValueOperator(TensorDictModule(nets["encoder"], ["observation"], ["hidden"]), nets["actor"], critic)
+    shared = ActorValueOperator(TensorDictModule(nets["encoder"], [observation], ["hidden"]), nets["actor"], critic)
     return shared.get_policy_operator(), shared.get_value_head()
 
 

@@ -4,6 +4,7 @@ its own rows. With `n_steps` > 1 each stored transition is an n-step one (`NStep
 
 from __future__ import annotations
 
+from functools import partial
 from typing import Any
 
 import torch
@@ -13,14 +14,11 @@ from torchrl.data.postprocs import MultiStep
 from torchrl.data.replay_buffers.samplers import Sampler
 from torchrl.envs import EnvBase, Transform
 
+from rlpipe.envs import EnvKeys, env_keys
 from rlpipe.errors import ConfigError
 from rlpipe.members import MemberSampler
 
-# What a transition needs for a TD target; what the policy wrote while acting (Q-values, a
-# distribution's parameters) is not stored.
-TRANSITION_KEYS = ["observation", "action", ("next", "observation"), ("next", "reward"),
-                   ("next", "terminated"), ("next", "truncated"), ("next", "done")]
-END_KEYS = ["terminated", "truncated", "done"]
+END_KEYS = ["terminated", "truncated", "done"]  # n-step windows: TorchRL's MultiStep reads these root keys
 
 
 class NStepTransitions(Transform):
@@ -37,13 +35,17 @@ class NStepTransitions(Transform):
     whole batches covering n steps wait for the next batch (kept in checkpoints), and the flags are
     those of the window's last step. The rows leave flat, as the 1-D storage holds them."""
 
-    def __init__(self, n_steps: int, gamma: float):
+    def __init__(self, n_steps: int, gamma: float, keys: EnvKeys):
         super().__init__()
+        if not keys.flat:
+            raise ConfigError(f"algo.n_steps={n_steps}: n-step returns (TorchRL's MultiStep) read root reward and "
+                              f"end keys; this env's are {keys.reward} and {keys.done}: use algo.n_steps=1")
         self.multi_step = MultiStep(gamma, n_steps)
+        self.transition_keys = keys.transition()
         self._window: TensorDictBase | None = None
 
     def _inv_call(self, batch: TensorDictBase) -> TensorDictBase | None:
-        batch = batch.select(*TRANSITION_KEYS)
+        batch = batch.select(*self.transition_keys)
         # MultiStep takes the entries of "next" other than rewards and end flags from the window's
         # last step: copies of the flags under other names come out as that step's flags.
         for key in END_KEYS:
@@ -59,7 +61,7 @@ class NStepTransitions(Transform):
             out["next", key] = out["next", f"window_{key}"]
         # shaped as the reward: TorchRL's C51 loss broadcasts it against the return atoms
         out["steps_to_next_obs"] = out["steps_to_next_obs"].unsqueeze(-1)
-        return out.select(*TRANSITION_KEYS, "steps_to_next_obs").reshape(-1)
+        return out.select(*self.transition_keys, "steps_to_next_obs").reshape(-1)
 
     def get_extra_state(self) -> dict[str, Any]:
         window = self._window
@@ -105,8 +107,9 @@ def transition_bytes(env: EnvBase) -> int:
     def size(spec) -> int:
         return int(torch.Size(spec.shape).numel()) * torch.empty((), dtype=spec.dtype).element_size()
 
-    return 2 * size(env.observation_spec_unbatched["observation"]) + size(env.full_action_spec_unbatched["action"]) \
-        + 4 + len(END_KEYS) + 8
+    keys = env_keys(env)
+    return 2 * size(env.observation_spec_unbatched[keys.observation]) \
+        + size(env.full_action_spec_unbatched[keys.action]) + 4 + len(keys.ends) + 8
 
 
 def check_memory(row_bytes: int, capacity: int, members: int, what: str = "replay",
@@ -122,29 +125,30 @@ def check_memory(row_bytes: int, capacity: int, members: int, what: str = "repla
 
 
 def transition_replay_buffer(capacity: int, batch_size: int, updates_per_batch: int, members: int, device: str,
-                             n_steps: int = 1, gamma: float = 1.0, sampler: Sampler | None = None,
-                             env: EnvBase | None = None) -> TensorDictReplayBuffer:
+                             env: EnvBase, n_steps: int = 1, gamma: float = 1.0,
+                             sampler: Sampler | None = None) -> TensorDictReplayBuffer:
     """`capacity` and `batch_size` per member. One draw holds all of an iteration's minibatches
     (`Agent.minibatches` splits it): `batch_size x updates_per_batch` rows of each member. With
     `n_steps` > 1 the collector's batches come with their time dim (`transition_postproc`).
     `sampler`: e.g. prioritized draws (rlpipe/prioritized.py); default uniform, per member. `env`
-    (one member's): the full buffer's size is checked against the memory available (CPU storage)."""
-    if env is not None and torch.device(device).type == "cpu":
+    (one member's): what a transition holds, and the full buffer's size is checked against the
+    memory available (CPU storage)."""
+    if torch.device(device).type == "cpu":
         check_memory(transition_bytes(env), capacity, members)
     if sampler is None and members > 1:
         sampler = MemberSampler(members, capacity=capacity * members)
     return TensorDictReplayBuffer(
         storage=TransitionStorage(capacity * members, device=device),
         batch_size=batch_size * updates_per_batch * members, sampler=sampler,
-        transform=NStepTransitions(n_steps, gamma) if n_steps > 1 else None)
+        transform=NStepTransitions(n_steps, gamma, env_keys(env)) if n_steps > 1 else None)
 
 
-def store_transitions(batch: TensorDictBase) -> TensorDictBase:
+def store_transitions(batch: TensorDictBase, keys: EnvKeys) -> TensorDictBase:
     """The collector's postproc: what the buffer keeps, in collection order (member-major)."""
-    return batch.select(*TRANSITION_KEYS).reshape(-1)
+    return batch.select(*keys.transition()).reshape(-1)
 
 
-def transition_postproc(n_steps: int):
+def transition_postproc(n_steps: int, env: EnvBase):
     """The collector's postproc for `transition_replay_buffer(n_steps=...)`: flat transitions, or with
     n-step returns the batch as collected, [copies, time], for `NStepTransitions` to run along time."""
-    return store_transitions if n_steps == 1 else None
+    return partial(store_transitions, keys=env_keys(env)) if n_steps == 1 else None

@@ -14,7 +14,7 @@ What stays the same as the collector's path:
   next one is drawn as soon as the previous is used, outside the compiled step;
 - the actions are the policy's samples from torch's global stream, one draw of the whole batch per
   step as the collector's policy call makes it (`fallback_random`: compiled, the same aten draws);
-- exact resume: the env keeps its state, step counters and Generators (env_state.py saves them)
+- exact resume: the env keeps its state, step counters and Generators (rlpipe/envs/state.py saves them)
   and the carried observation and next reset states are `_carrier`, as the collector's.
 What differs: compiled, the env steps in torch float64 (the NumPy path is bitwise Gymnasium's;
 torch's `cos` differs from libm's in the last bit for some arguments) and inductor may round
@@ -31,6 +31,7 @@ import torch
 from tensordict import TensorDict, TensorDictBase
 from torchrl.envs import EnvBase, ExplorationType, TransformedEnv, set_exploration_type
 
+from rlpipe.envs import env_keys
 from rlpipe.errors import ConfigError
 from rlpipe.torch_envs import ClassicControlEnv
 from rlpipe.update import compile_step
@@ -75,6 +76,7 @@ class Rollout:
             raise ConfigError(f"collector=rollout: {frames_per_batch} frames per batch is not a whole number of steps "
                               f"of {base.num_envs} env copies")
         self.env, self.base, self.policy, self.postproc = env, base, policy, postproc
+        self.keys = env_keys(base)
         self.steps_per_batch = frames_per_batch // base.num_envs
         self.batches = total_frames // frames_per_batch
         if compile:
@@ -83,7 +85,7 @@ class Rollout:
         else:
             self.step = self._step
         first = base.reset()
-        self._carrier = TensorDict({"observation": first["observation"], "reset_state": self._draw_resets()},
+        self._carrier = TensorDict({"observation": first[self.keys.observation], "reset_state": self._draw_resets()},
                                    batch_size=base.batch_size)
 
     def _draw_resets(self, which: list[int] | None = None) -> torch.Tensor:
@@ -96,9 +98,10 @@ class Rollout:
         """One step of every copy: the policy's outputs, the transition, and the carried state,
         step counters and observation (reset where the episode ended)."""
         base = self.base
-        out = self.policy(TensorDict({"observation": observation}, batch_size=observation.shape[:1]))
+        keys = self.keys
+        out = self.policy(TensorDict({keys.observation: observation}, batch_size=observation.shape[:1]))
         xp = base.xp
-        new_state, reward, terminated = base.dynamics(xp, base._array(state), base._array(out["action"]))
+        new_state, reward, terminated = base.dynamics(xp, base._array(state), base._array(out[keys.action]))
         new_state, reward, terminated = base._tensor(new_state), base._tensor(reward), base._tensor(terminated)
         steps = steps + 1
         truncated = steps >= base.max_episode_steps
@@ -106,7 +109,7 @@ class Rollout:
         next_observation = base._tensor(base.observation(xp, base._array(new_state)))
         carried = torch.where(done[:, None], reset_state, new_state)
         carried_observation = base._tensor(base.observation(xp, base._array(carried)))
-        policy_out = {key: out[key] for key in out.keys() if key != "observation"}
+        policy_out = {key: out[key] for key in out.keys() if key != keys.observation}
         return (policy_out, next_observation, reward.to(torch.float32)[:, None], terminated[:, None],
                 truncated[:, None], carried, torch.where(done, 0, steps), carried_observation)
 
@@ -115,7 +118,7 @@ class Rollout:
             yield self._batch()
 
     def _batch(self) -> TensorDictBase:
-        base, carrier = self.base, self._carrier
+        base, carrier, keys = self.base, self._carrier, self.keys
         observation, reset_state = carrier["observation"], carrier["reset_state"].clone()
         state, steps = base.state, base.steps
         rows: dict[str, list[torch.Tensor]] = {}
@@ -124,10 +127,10 @@ class Rollout:
                 policy_out, next_obs, reward, terminated, truncated, state, steps, carried_obs = self.step(
                     observation, state, steps, reset_state)
                 done = terminated | truncated
-                for key, value in (("observation", observation), *policy_out.items(),
-                                   (("next", "observation"), next_obs), (("next", "reward"), reward),
-                                   (("next", "terminated"), terminated), (("next", "truncated"), truncated),
-                                   (("next", "done"), done)):
+                for key, value in ((keys.observation, observation), *policy_out.items(),
+                                   (keys.next(keys.observation), next_obs), (keys.next(keys.reward), reward),
+                                   (keys.next(keys.terminated), terminated), (keys.next(keys.truncated), truncated),
+                                   (keys.next(keys.done), done)):
                     rows.setdefault(key, []).append(value)
                 ended = done[:, 0].nonzero().flatten().tolist()  # the reset states used: draw the next ones
                 if ended:
@@ -140,7 +143,7 @@ class Rollout:
         batch = TensorDict({key: torch.stack(values, 1) for key, values in rows.items()},
                            batch_size=(base.num_envs, self.steps_per_batch))
         flags = torch.zeros(base.num_envs, self.steps_per_batch, 1, dtype=torch.bool, device=base.device)
-        batch.update({"done": flags, "terminated": flags.clone(), "truncated": flags.clone()})
+        batch.update({keys.done: flags, keys.terminated: flags.clone(), keys.truncated: flags.clone()})
         return self.postproc(batch) if self.postproc is not None else batch
 
     # What the trainer calls on a collector.

@@ -33,6 +33,7 @@ from tensordict import TensorDictBase
 from torchrl.envs import Transform
 
 from rlpipe.agent import Agent
+from rlpipe.envs.keys import EnvKeys
 
 STATE_KEYS = ("obs_mean", "obs_var", "obs_count", "ret_mean", "ret_var", "ret_count", "returns")
 
@@ -117,9 +118,9 @@ class MemberRunningNorm(Transform):
     which updates the statistics with every step's observations and scales its rewards too;
     otherwise frozen, observations only. `members`: the members this env holds (a video: one)."""
 
-    def __init__(self, norm: RunningNorm, training: bool, members: slice | None = None):
-        super().__init__(in_keys=["observation"], out_keys=["observation"])
-        self.norm, self.training_env = norm, training
+    def __init__(self, norm: RunningNorm, training: bool, keys: EnvKeys, members: slice | None = None):
+        super().__init__(in_keys=[keys.observation], out_keys=[keys.observation])
+        self.keys, self.norm, self.training_env = keys, norm, training
         self.members = members if members is not None else slice(0, norm.members)
 
     def _normalise(self, obs: torch.Tensor, update: bool) -> torch.Tensor:
@@ -132,19 +133,21 @@ class MemberRunningNorm(Transform):
         return self.norm.normalise_observations(x, self.members).to(obs.dtype).reshape(obs.shape)
 
     def _step(self, tensordict: TensorDictBase, next_tensordict: TensorDictBase) -> TensorDictBase:
-        next_tensordict.set("observation", self._normalise(next_tensordict.get("observation"), self.training_env))
+        keys = self.keys
+        next_tensordict.set(keys.observation, self._normalise(next_tensordict.get(keys.observation), self.training_env))
         if self.training_env and self.norm.reward:
-            reward = next_tensordict.get("reward")
+            reward = next_tensordict.get(keys.reward)
             members = self.norm.members
-            done = next_tensordict.get("done").reshape(members, -1)
+            done = next_tensordict.get(keys.done).reshape(members, -1)
             scaled = self.norm.scale_rewards(reward.reshape(members, -1).double(), done)
-            next_tensordict.set("reward", scaled.to(reward.dtype).reshape(reward.shape))
+            next_tensordict.set(keys.reward, scaled.to(reward.dtype).reshape(reward.shape))
         return next_tensordict
 
     def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase) -> TensorDictBase:
         # Reset observations are normalised, not counted: the statistics run over stepped-into
         # observations (SB3 counts the first reset's too; 1 per copy against 1,000 per episode).
-        tensordict_reset.set("observation", self._normalise(tensordict_reset.get("observation"), False))
+        observation = self.keys.observation
+        tensordict_reset.set(observation, self._normalise(tensordict_reset.get(observation), False))
         return tensordict_reset
 
 
@@ -182,11 +185,11 @@ def load_candidates(agent: Agent, candidates: list[dict]) -> None:
                 agent.running_norm.load_snapshot(k, c["running_norm"])
 
 
-def transforms(norm: RunningNorm, training: bool, members: slice | None,
+def transforms(norm: RunningNorm, training: bool, members: slice | None, keys: EnvKeys,
                algorithm: Callable | None) -> list[Transform]:
     """The envs' transforms (observation_stats.policy_transforms makes the factory): the normaliser
     (updated by the training env's alone), then the algorithm's own."""
-    return [MemberRunningNorm(norm, training, members), *(algorithm() if algorithm is not None else [])]
+    return [MemberRunningNorm(norm, training, keys, members), *(algorithm() if algorithm is not None else [])]
 
 
 def attach(agent: Agent, norm: RunningNorm) -> None:

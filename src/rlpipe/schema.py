@@ -121,7 +121,7 @@ class RunningNormConfig(Checked):  # rlpipe/running_norm.py: SB3's VecNormalize,
 
 
 @dataclass
-class AtariConfig(Checked):  # rlpipe/atari.py: the standard preprocessing (CleanRL's, SB3's AtariWrapper)
+class AtariConfig(Checked):  # rlpipe/envs/atari.py: the standard preprocessing (CleanRL's, SB3's AtariWrapper)
     noop_max: int = setting(30, count(0, "0: off"))  # 1..noop_max no-op frames after each reset
     frame_skip: int = setting(4, count(1))  # frames per agent step, the last two max-pooled
     screen_size: int = setting(84, count(8))  # grayscale frames resized to screen_size x screen_size
@@ -132,7 +132,7 @@ class AtariConfig(Checked):  # rlpipe/atari.py: the standard preprocessing (Clea
 
 
 @dataclass
-class EnvConfig(Checked):  # rlpipe/envs.py; conf/env/<name>.yaml set what differs
+class EnvConfig(Checked):  # rlpipe/envs/; conf/env/<name>.yaml set what differs
     name: str = MISSING  # the Gymnasium id
     backend: str = setting("gymnasium", one_of("torch", "gymnasium"))  # torch: rlpipe/torch_envs.py TORCH_ENVS
     kwargs: dict[str, Any] = setting({})  # passed to gymnasium.make (e.g. continuous: true)
@@ -146,7 +146,7 @@ class EnvConfig(Checked):  # rlpipe/envs.py; conf/env/<name>.yaml set what diffe
     plot_ylim: list[float] | None = None  # the training curve's y range
     success: Any = None  # evaluation success: terminated | truncated | a minimum return
     game: str | None = None  # env=atari: the ALE game (python -m rlpipe.atari lists them); name is ALE/<game>-v5
-    atari: AtariConfig | None = None  # env=atari's preprocessing (rlpipe/atari.py); null: none
+    atari: AtariConfig | None = None  # env=atari's preprocessing (rlpipe/envs/atari.py); null: none
 
     def rules(self, root: Any, prefix: str) -> None:
         from rlpipe.envs.registry import family_of

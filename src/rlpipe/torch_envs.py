@@ -143,7 +143,7 @@ class ClassicControlEnv(EnvBase):
                "done": terminated | truncated, "terminated": terminated, "truncated": truncated}
         return TensorDict({k: self._tensor(v) for k, v in out.items()}, batch_size=self.batch_size, device=self.device)
 
-    # Exact resume (rlpipe/env_state.py): the state, the step counters and every copy's Generator.
+    # Exact resume (rlpipe/envs/state.py): the state, the step counters and every copy's Generator.
     def snapshot(self) -> dict:
         return {"state": self.state.cpu().clone(), "steps": self.steps.cpu().clone(), "fresh": self.fresh.cpu().clone(),
                 "rngs": [json.dumps(r.bit_generator.state) for r in self.rngs]}

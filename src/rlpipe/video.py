@@ -13,7 +13,7 @@ from omegaconf import DictConfig
 from torchrl.envs import ExplorationType, set_exploration_type
 from torchrl.record import PixelRenderTransform
 
-from rlpipe.envs import make_env
+from rlpipe.envs import env_keys, make_env
 from rlpipe.errors import ConfigError
 from rlpipe.evaluation import random_policy
 
@@ -78,12 +78,12 @@ def record_episodes(env_cfg: DictConfig, policy, path: Path, *, episodes: int, s
     # MuJoCo renders a flipped view (negative strides), which a tensor cannot hold: copied contiguous.
     env.append_transform(PixelRenderTransform(out_keys=["pixels"], preproc=np.ascontiguousarray))
     actor = random_policy(env) if policy is None else policy
-    frames, returns = [], []
+    frames, returns, reward = [], [], env_keys(env).next(env.reward_key)
     with set_exploration_type(ExplorationType.DETERMINISTIC):
         for _ in range(episodes):
             rollout = env.rollout(env_cfg.max_episode_steps, actor)  # resets first, stops at the episode's end
             frames += [rollout["pixels"][0].cpu().numpy(), *rollout["next", "pixels"].cpu().numpy()]
-            returns.append(rollout["next", "reward"].sum().item())
+            returns.append(rollout[reward].sum().item())
     env.close()
     frames = [f[::downscale, ::downscale] for f in frames[::frame_step]]
     written = write_video(path, frames, fps, gif=gif)

@@ -45,13 +45,17 @@ def register(spec: AlgorithmSpec) -> None:
 def make_agent(cfg, env, iterations: int, seeds: list[int] | None = None, device: str = "cpu"):
     """The agent of algorithm `cfg.name` (an `algo` config), shaped by `env` (one member's), for
     `iterations` trainer iterations; `seeds`: one per member (None: one agent from the global RNG).
-    An env whose actions are of a kind the algorithm does not take is refused in one line."""
-    from rlpipe.envs import is_discrete
+    An env whose actions are of a kind the algorithm does not take is refused in one line. The loss
+    and whatever else reads episode ends read the env's own keys (rlpipe/envs/keys.py)."""
+    from rlpipe.envs import env_keys, is_discrete
 
     spec = algorithm(cfg.name)
-    kind = "discrete" if is_discrete(env.full_action_spec_unbatched["action"]) else "continuous"
+    kind = "discrete" if is_discrete(env.full_action_spec_unbatched[env.action_key]) else "continuous"
     if kind not in spec.action_spaces:
         fit = [name for name, s in ALGORITHMS.items() if kind in s.action_spaces]
         raise ConfigError(f"algo={spec.name} needs a {' or '.join(spec.action_spaces)} action space; this env's "
                           f"actions are {kind} (use algo={' or algo='.join(fit)})")
-    return spec.builder_function()(cfg, env, iterations=iterations, seeds=seeds, device=device)
+    agent = spec.builder_function()(cfg, env, iterations=iterations, seeds=seeds, device=device)
+    agent.keys = env_keys(env)
+    agent.keys.point(agent.loss, *agent.episode_end_readers)  # the reward and end flags where the env keeps them
+    return agent

@@ -21,7 +21,6 @@ class AlgorithmSpec:
     # (env.running_norm) may normalise its inputs.
     on_policy: bool
     action_spaces: tuple[str, ...]  # of ACTION_SPACES
-    warmup: bool  # starts with uniform random frames (algo.init_random_frames) that fill its replay buffer
     compiled_rollout: bool  # collector=rollout (rlpipe/rollout.py) can collect its batches
     # Keys its config gained since runs were saved, whose default is not what the code did before the
     # key existed: the old value, so that an older run loads as it trained (config.saved_config).

@@ -14,8 +14,9 @@ from rlpipe.envs.build import (
     make_env,
     observation_size,
 )
+from rlpipe.envs.keys import EnvKeys, env_keys
 from rlpipe.envs.registry import FAMILIES, family_of
 from rlpipe.envs.transforms import MountainCarShaping, TruncationAsTermination
 
-__all__ = ["FAMILIES", "MountainCarShaping", "TruncationAsTermination", "bounds_normalization",
-           "continuous_action_spec", "family_of", "is_discrete", "make_env", "observation_size"]
+__all__ = ["FAMILIES", "EnvKeys", "MountainCarShaping", "TruncationAsTermination", "bounds_normalization",
+           "continuous_action_spec", "env_keys", "family_of", "is_discrete", "make_env", "observation_size"]

@@ -19,6 +19,7 @@ from torchrl.envs import (
     TransformedEnv,
 )
 
+from rlpipe.envs.keys import env_keys
 from rlpipe.envs.registry import family_of
 from rlpipe.envs.transforms import TruncationAsTermination
 from rlpipe.errors import ConfigError
@@ -30,12 +31,13 @@ def bounds_normalization(env: EnvBase) -> ObservationNorm:
     MountainCar's velocity spans +-0.07 against position's 1.8: unscaled, the Q-network barely sees
     the velocity that the optimal policy mostly depends on.
     """
-    spec = env.observation_spec["observation"]
+    key = env_keys(env).observation
+    spec = env.observation_spec[key]
     low, high = spec.space.low, spec.space.high
     if not (torch.isfinite(low).all() and torch.isfinite(high).all()):
         raise ConfigError("env.normalize_observations=true needs a bounded observation space; "
                           f"this env's bounds are {low.tolist()} to {high.tolist()}")
-    return ObservationNorm(loc=(high + low) / 2, scale=(high - low) / 2, in_keys=["observation"],
+    return ObservationNorm(loc=(high + low) / 2, scale=(high - low) / 2, in_keys=[key],
                            standard_normal=True)
 
 
@@ -61,8 +63,9 @@ def make_env(
     family = family_of(cfg)
     base = family.base_env(cfg, num_envs * len(seeds), render_mode, device)
     transforms = []
-    if base.observation_spec["observation"].dtype == torch.float64:  # MuJoCo's: the networks are float32
-        transforms.append(DoubleToFloat(in_keys=["observation"], in_keys_inv=[]))
+    observation = env_keys(base).observation
+    if base.observation_spec[observation].dtype == torch.float64:  # MuJoCo's: the networks are float32
+        transforms.append(DoubleToFloat(in_keys=[observation], in_keys_inv=[]))
     if train and cfg.get("reward_shaping") is not None:
         transforms.append(instantiate(cfg.reward_shaping))
     if train and cfg.get("truncation_is_terminal", False):
@@ -84,7 +87,7 @@ def make_env(
 
 
 def observation_size(env: EnvBase) -> int:
-    return int(env.observation_spec["observation"].shape[-1])
+    return int(env.observation_spec[env_keys(env).observation].shape[-1])
 
 
 def is_discrete(spec) -> bool:
@@ -94,4 +97,4 @@ def is_discrete(spec) -> bool:
 def continuous_action_spec(env: EnvBase):
     """The env's (unbatched) action spec (rlpipe.algos.make_agent has refused discrete ones for an
     algorithm of continuous actions)."""
-    return env.full_action_spec_unbatched["action"]
+    return env.full_action_spec_unbatched[env.action_key]

@@ -10,7 +10,7 @@ from rlpipe.algos.spec import AlgorithmSpec
 
 SPEC = AlgorithmSpec(name="a2c", config=A2CConfig, builder="rlpipe.algos.a2c.agent:make_agent",
                      on_policy=True, action_spaces=("discrete", "continuous"),
-                     warmup=False, compiled_rollout=True)
+                     compiled_rollout=True)
 
 
 def __getattr__(attribute: str):

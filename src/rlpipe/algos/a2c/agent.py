@@ -8,11 +8,13 @@ from __future__ import annotations
 from functools import partial
 
 from omegaconf import DictConfig
+from tensordict.utils import NestedKey
 from torchrl.envs import EnvBase
 from torchrl.modules import set_recurrent_mode
 from torchrl.objectives import A2CLoss, ValueEstimators
 
 from rlpipe.agent import Agent
+from rlpipe.envs import EnvKeys, env_keys
 from rlpipe.policies import RECURRENT, actor_critic, first_layer_l2, recurrent_env_transforms
 from rlpipe.schedules import adam_with_decay
 
@@ -27,14 +29,15 @@ class SegmentA2CLoss(A2CLoss):
             return super().forward(tensordict)
 
 
-def bootstrap_from_last_state(batch):
+def bootstrap_from_last_state(batch, observation: NestedKey):
     """The report's code bootstraps each segment with V(s_{T-1}), the last state acted in, where the
     return needs V(s_T), the state after the last step: replays that off-by-one for its experiment.
     A new entry, not an in-place write: the collector reuses its buffers for the next segment."""
-    last_state = batch["next", "observation"].clone()
-    last_state[..., -1, :] = batch["observation"][..., -1, :]
-    out = batch.exclude(("next", "observation"))
-    out.set(("next", "observation"), last_state)
+    next_observation = EnvKeys.next(observation)
+    last_state = batch[next_observation].clone()
+    last_state[..., -1, :] = batch[observation][..., -1, :]
+    out = batch.exclude(next_observation)
+    out.set(next_observation, last_state)
     return out
 
 
@@ -64,5 +67,6 @@ def make_agent(cfg: DictConfig, env: EnvBase, iterations: int, seeds: list[int] 
         # Recurrent actors need every env they act in to mark episode starts and hold their state.
         env_transforms=partial(recurrent_env_transforms, actor) if recurrent else None,
         compilable=not recurrent,  # compiled, recurrent mode recompiles on every batch
-        postproc=bootstrap_from_last_state if cfg.bootstrap == "last_state" else None,
+        postproc=partial(bootstrap_from_last_state, observation=env_keys(env).observation)
+        if cfg.bootstrap == "last_state" else None,
     )

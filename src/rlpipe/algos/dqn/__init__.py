@@ -9,7 +9,7 @@ from rlpipe.algos.dqn.config import DQNConfig
 from rlpipe.algos.spec import AlgorithmSpec
 
 SPEC = AlgorithmSpec(name="dqn", config=DQNConfig, builder="rlpipe.algos.dqn.agent:make_agent",
-                     on_policy=False, action_spaces=("discrete",), warmup=True,
+                     on_policy=False, action_spaces=("discrete",),
                      compiled_rollout=False,
                      keys_added_since={"algo.lr_end_factor": 1.0, "algo.double_dqn": False})
 

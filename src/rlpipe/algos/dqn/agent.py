@@ -17,7 +17,7 @@ from torchrl.modules import DistributionalQValueActor, EGreedyModule, NoisyLinea
 from torchrl.objectives import DistributionalDQNLoss, DQNLoss, HardUpdate, SoftUpdate, ValueEstimators
 
 from rlpipe.agent import Agent
-from rlpipe.envs import observation_size
+from rlpipe.envs import env_keys, observation_size
 from rlpipe.envs.atari import END_OF_LIFE, LIFE_TERMINATED
 from rlpipe.errors import ConfigError
 from rlpipe.exploration import EpsilonGreedyQPolicy, LinearEGreedyModule
@@ -38,12 +38,13 @@ from rlpipe.schedules import LinearAnneal, adam_with_decay
 
 def q_value_actor(cfg: DictConfig, env: EnvBase, seeds: list[int] | None):
     """The greedy policy over `cfg.q_network` (one per member, stacked), and the network itself."""
-    action_spec = env.full_action_spec_unbatched["action"]
+    action_spec = env.full_action_spec_unbatched[env.action_key]
     actions, cells = int(action_spec.n), list(cfg.q_network.num_cells)
     dist = cfg.distributional
     atoms = dist.atoms if dist.enabled else None
     linear = partial(NoisyLinear, std_init=cfg.q_network.noisy_std) if cfg.q_network.noisy else nn.Linear
-    observation = env.observation_spec["observation"]
+    keys = env_keys(env)
+    observation = env.observation_spec[keys.observation]
     encoder_name = cfg.q_network.get("encoder")
     if observation.dtype == torch.uint8 and encoder_name is None:  # pixels: stacked frames [stack, H, W]
         raise ConfigError("pixel observations (uint8 frames) need an image encoder: algo.q_network.encoder=nature_cnn")
@@ -63,21 +64,22 @@ def q_value_actor(cfg: DictConfig, env: EnvBase, seeds: list[int] | None):
     net = build_members(q_network, seeds)
     if atoms:  # greedy in the distribution's mean over the support
         support = torch.linspace(dist.v_min, dist.v_max, atoms)
-        return DistributionalQValueActor(net, support=support, in_keys=["observation"], spec=action_spec), net
-    return QValueActor(net, in_keys=["observation"], spec=action_spec), net
+        return DistributionalQValueActor(net, support=support, in_keys=[keys.observation], spec=action_spec), net
+    return QValueActor(net, in_keys=[keys.observation], action_key=keys.action, spec=action_spec), net
 
 
-def epsilon_greedy(cfg: DictConfig, q_actor, action_spec):
+def epsilon_greedy(cfg: DictConfig, q_actor, action_spec, action_key):
     """The collect policy, the annealed epsilon module (a schedule) and the constant floor."""
     x = cfg.exploration
     exploration = LinearEGreedyModule(action_spec, eps_init=float(x.eps_init), eps_end=float(x.eps_end),
-                                      annealing_num_steps=x.annealing_steps)
+                                      annealing_num_steps=x.annealing_steps, action_key=action_key)
     explorers = [exploration]
     floor = float(x.base_epsilon)
     if floor > 0:
         # The tutorial wraps its decaying epsilon around TF-Agents' own 0.1-greedy collect policy:
         # random with prob eps(t), else random with prob `floor`. Two EGreedy layers are exactly that.
-        explorers.insert(0, EGreedyModule(action_spec, eps_init=floor, eps_end=floor))  # constant: never stepped
+        explorers.insert(0, EGreedyModule(action_spec, eps_init=floor, eps_end=floor,  # constant: never stepped
+                                          action_key=action_key))
     return EpsilonGreedyQPolicy(q_actor, *explorers), exploration, floor
 
 
@@ -99,11 +101,12 @@ def q_loss(cfg: DictConfig, q_actor, action_spec):
 
 def q_replay(cfg: DictConfig, env: EnvBase, members: int, device: str, sampler):
     """The replay buffer and the collector's postproc: a frame replay for pixels, else transitions."""
-    observation, action_spec = env.observation_spec["observation"], env.full_action_spec_unbatched["action"]
+    observation = env.observation_spec[env_keys(env).observation]
+    action_spec = env.full_action_spec_unbatched[env.action_key]
     if observation.dtype != torch.uint8:
         return (transition_replay_buffer(cfg.buffer_size, cfg.batch_size, cfg.updates_per_batch, members, device,
                                          n_steps=cfg.n_steps, gamma=cfg.gamma, sampler=sampler, env=env),
-                transition_postproc(cfg.n_steps))
+                transition_postproc(cfg.n_steps, env))
     if cfg.prioritized_replay.enabled or cfg.n_steps > 1:
         raise ConfigError("pixel observations' frame replay (rlpipe/frame_replay.py) draws uniform one-step "
                           "transitions: set algo.prioritized_replay.enabled=false and algo.n_steps=1")
@@ -120,10 +123,10 @@ def make_agent(cfg: DictConfig, env: EnvBase, iterations: int, seeds: list[int] 
     one per member (rlpipe/members.py); None: one agent from the global RNG. Networks
     are initialised on the CPU (the same weights on every device), then moved to `device` with the
     replay storage."""
-    action_spec = env.full_action_spec_unbatched["action"]  # discrete (rlpipe.algos.make_agent checked)
+    action_spec = env.full_action_spec_unbatched[env.action_key]  # discrete (rlpipe.algos.make_agent checked)
     members = 1 if seeds is None else len(seeds)
     q_actor, net = q_value_actor(cfg, env, seeds)
-    collect_policy, exploration, floor = epsilon_greedy(cfg, q_actor, action_spec)
+    collect_policy, exploration, floor = epsilon_greedy(cfg, q_actor, action_spec, env.action_key)
     loss, target_updater = q_loss(cfg, q_actor, action_spec)
     noisy, per = cfg.q_network.noisy, cfg.prioritized_replay
     if noisy:  # TorchRL runs losses DETERMINISTIC, where noisy layers use their means: no noise, no scale learned

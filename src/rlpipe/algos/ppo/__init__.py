@@ -10,7 +10,7 @@ from rlpipe.algos.spec import AlgorithmSpec
 
 SPEC = AlgorithmSpec(name="ppo", config=PPOConfig, builder="rlpipe.algos.ppo.agent:make_agent",
                      on_policy=True, action_spaces=("discrete", "continuous"),
-                     warmup=False, compiled_rollout=True,
+                     compiled_rollout=True,
                      keys_added_since={"algo.actor.num_cells": [128, 64, 32], "algo.actor.lr": 5.0e-5,
                                        "algo.actor.activation": "relu", "algo.critic.num_cells": [128, 64],
                                        "algo.critic.lr": 1.0e-2, "algo.critic.activation": "relu"})

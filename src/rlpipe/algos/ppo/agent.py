@@ -15,11 +15,12 @@ from torchrl.objectives import ClipPPOLoss
 from torchrl.objectives.value import GAE
 
 from rlpipe.agent import Agent
+from rlpipe.envs import EnvKeys, env_keys
 from rlpipe.policies import actor_critic, state_value_fn
 from rlpipe.schedules import LinearAnneal, adam_with_decay
 
 
-def gae_advantage(cfg: DictConfig, actor, critic):
+def gae_advantage(cfg: DictConfig, actor, critic, keys: EnvKeys):
     """GAE over each fresh batch (`Agent.advantage`), and the estimator, which reads episode ends."""
     state_value = state_value_fn(actor, critic)
     estimator = GAE(gamma=cfg.gamma, lmbda=cfg.gae_lambda, value_network=None, average_gae=False)
@@ -37,8 +38,8 @@ def gae_advantage(cfg: DictConfig, actor, critic):
         if shared_encoder:
             batch.set(("next", value_key), next_state_values(batch))
         else:
-            batch.set(value_key, state_value(batch["observation"]))
-            batch.set(("next", value_key), state_value(batch["next", "observation"]))
+            batch.set(value_key, state_value(batch[keys.observation]))
+            batch.set(("next", value_key), state_value(batch[keys.next(keys.observation)]))
         return gae(batch)
 
     @torch.compiler.disable  # its branch on the data; the critic runs on a few frames here
@@ -49,11 +50,12 @@ def gae_advantage(cfg: DictConfig, actor, critic):
         terminated one does not bootstrap): then all next values are computed (rare: Atari's
         108,000-frame cap). The critic on every next frame is a large part of a pixel iteration
         (docs/algorithms/ppo.md)."""
-        truncated = batch["next", "truncated"][:, :-1]
+        truncated = batch[keys.next(keys.truncated)][:, :-1]
+        next_observation = batch[keys.next(keys.observation)]
         if bool(truncated.any()):
-            return state_value(batch["next", "observation"])
+            return state_value(next_observation)
         values = batch[value_key]
-        return torch.cat([values[:, 1:], state_value(batch["next", "observation"][:, -1:])], 1)
+        return torch.cat([values[:, 1:], state_value(next_observation[:, -1:])], 1)
 
     return advantage, estimator
 
@@ -63,13 +65,14 @@ def epoch_minibatches(cfg: DictConfig, loss, actor, critic, members: int):
     its advantages), each a fresh permutation of every member's own frames: minibatch j holds
     `batch_size` frames of each member, with only the entries the loss reads (indexing all of them
     costs several times more)."""
-    keys = loss.tensor_keys
-    # (A value head on a shared encoder reads the `hidden` that the actor writes in the loss.)
-    needed = list(dict.fromkeys([*actor.in_keys, *(k for k in critic.in_keys if k not in actor.out_keys), keys.action,
-                                 keys.sample_log_prob, keys.advantage, keys.value_target, keys.value]))
+    def needed() -> list:  # the loss's keys as they stand when training starts (rlpipe.algos.make_agent sets them)
+        keys = loss.tensor_keys
+        # (A value head on a shared encoder reads the `hidden` that the actor writes in the loss.)
+        return list(dict.fromkeys([*actor.in_keys, *(k for k in critic.in_keys if k not in actor.out_keys),
+                                   keys.action, keys.sample_log_prob, keys.advantage, keys.value_target, keys.value]))
 
     def minibatches(batch: TensorDictBase):
-        flat = batch.select(*needed).reshape(-1)
+        flat = batch.select(*needed()).reshape(-1)
         per_member = flat.numel() // members
         offsets = torch.arange(members, device=flat.device).unsqueeze(1) * per_member
         for _ in range(cfg.num_epochs):
@@ -106,7 +109,7 @@ def make_agent(cfg: DictConfig, env: EnvBase, iterations: int, seeds: list[int] 
     # each with its guards. A Python float in the instance dict shadows the buffer (the state dict keeps it).
     if loss.clip_value is not None:
         loss.__dict__["clip_value"] = float(loss.clip_value)
-    advantage, estimator = gae_advantage(cfg, actor, critic)
+    advantage, estimator = gae_advantage(cfg, actor, critic, env_keys(env))
     loss.to(device)
     # A shared encoder (pixels) is the actor's: it trains at the actor's rate.
     groups = [{"params": list(actor.parameters()), "lr": cfg.actor.lr},

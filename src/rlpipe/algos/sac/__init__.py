@@ -9,7 +9,7 @@ from rlpipe.algos.sac.config import SACConfig
 from rlpipe.algos.spec import AlgorithmSpec
 
 SPEC = AlgorithmSpec(name="sac", config=SACConfig, builder="rlpipe.algos.sac.agent:make_agent",
-                     on_policy=False, action_spaces=("continuous",), warmup=True,
+                     on_policy=False, action_spaces=("continuous",),
                      compiled_rollout=False, keys_added_since={"algo.frames_per_batch": 1, "algo.updates_per_batch": 1})
 
 

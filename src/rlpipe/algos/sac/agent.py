@@ -15,7 +15,7 @@ from torchrl.modules import OrnsteinUhlenbeckProcessModule, ProbabilisticActor, 
 from torchrl.objectives import SACLoss, SoftUpdate, ValueEstimators
 
 from rlpipe.agent import Agent
-from rlpipe.envs import continuous_action_spec, observation_size
+from rlpipe.envs import continuous_action_spec, env_keys, observation_size
 from rlpipe.members import build_members
 from rlpipe.networks import mlp, state_action_value_network
 from rlpipe.replay import transition_postproc, transition_replay_buffer
@@ -49,19 +49,20 @@ class MemberSACLoss(SACLoss):
 def tanh_normal_actor_and_q(cfg: DictConfig, env: EnvBase, spec, seeds: list[int] | None):
     """The tanh-Normal actor and the two Q-networks: actor first, then the Q-networks, each member's
     from its own seed."""
-    obs, act = observation_size(env), spec.shape[-1]
+    obs, act, keys = observation_size(env), spec.shape[-1], env_keys(env)
 
     def networks():
-        q = [state_action_value_network(obs, act, cfg.critic.num_cells) for _ in range(2)]
+        q = [state_action_value_network(obs, act, cfg.critic.num_cells, [keys.observation, keys.action])
+             for _ in range(2)]
         return nn.ModuleDict({"actor": mlp(obs, 2 * act, list(cfg.actor.num_cells)), "q": nn.ModuleList(q)})
 
     nets = build_members(networks, seeds)
     # TorchRL's sota SAC: loc and a scale through softplus biased to 1 at 0, floored at scale_lb.
     extractor = NormalParamExtractor(scale_mapping="biased_softplus_1.0", scale_lb=cfg.actor.min_scale)
     actor = ProbabilisticActor(
-        TensorDictSequential(TensorDictModule(nets["actor"], ["observation"], ["params"]),
+        TensorDictSequential(TensorDictModule(nets["actor"], [keys.observation], ["params"]),
                              TensorDictModule(extractor, ["params"], ["loc", "scale"])),
-        in_keys=["loc", "scale"], spec=spec, distribution_class=TanhNormal,
+        in_keys=["loc", "scale"], out_keys=[keys.action], spec=spec, distribution_class=TanhNormal,
         distribution_kwargs={"low": spec.space.low, "high": spec.space.high, "tanh_loc": False})
     return actor, list(nets["q"])
 
@@ -92,7 +93,7 @@ def make_agent(cfg: DictConfig, env: EnvBase, iterations: int, seeds: list[int] 
         groups.append({"params": [loss.log_alpha], "lr": cfg.alpha_lr})
     optimizer, schedules = adam_with_decay(groups, cfg.lr_end_factor, iterations * cfg.updates_per_batch)
     replay_buffer = transition_replay_buffer(cfg.buffer_size, cfg.batch_size, cfg.updates_per_batch, members,
-                                             device, n_steps=cfg.n_steps, gamma=cfg.gamma, env=env)
+                                             device, env, n_steps=cfg.n_steps, gamma=cfg.gamma)
     def member_minibatches(batch):
         # One draw of every update's rows, each minibatch [K, M]: the members' temperatures broadcast
         # over it (MemberSACLoss).
@@ -115,7 +116,7 @@ def make_agent(cfg: DictConfig, env: EnvBase, iterations: int, seeds: list[int] 
         frames_per_batch=cfg.frames_per_batch * members, updates_per_batch=cfg.updates_per_batch, members=members,
         replay_buffer=replay_buffer, init_random_frames=cfg.init_random_frames * members,
         target_updater=target_updater, schedules=schedules, max_grad_norm=cfg.max_grad_norm,
-        postproc=transition_postproc(cfg.n_steps),
+        postproc=transition_postproc(cfg.n_steps, env),
         # The two Q-networks' parameters (and their targets') are stacked [2, K, ...] by SACLoss.
         member_dim=lambda name: 1 if "qvalue_network_params" in name else 0,
         metrics=lambda: {"alpha": loss.log_alpha.detach().exp().reshape(-1).tolist()},  # each member's

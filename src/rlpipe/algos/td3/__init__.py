@@ -9,7 +9,7 @@ from rlpipe.algos.spec import AlgorithmSpec
 from rlpipe.algos.td3.config import TD3Config
 
 SPEC = AlgorithmSpec(name="td3", config=TD3Config, builder="rlpipe.algos.td3.agent:make_agent",
-                     on_policy=False, action_spaces=("continuous",), warmup=True,
+                     on_policy=False, action_spaces=("continuous",),
                      compiled_rollout=False)
 
 

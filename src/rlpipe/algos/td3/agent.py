@@ -16,7 +16,7 @@ from torchrl.modules import AdditiveGaussianModule, TanhModule
 from torchrl.objectives import SoftUpdate, TD3Loss, ValueEstimators
 
 from rlpipe.agent import Agent
-from rlpipe.envs import continuous_action_spec, observation_size
+from rlpipe.envs import continuous_action_spec, env_keys, observation_size
 from rlpipe.members import build_members
 from rlpipe.networks import mlp, state_action_value_network
 from rlpipe.replay import transition_postproc, transition_replay_buffer
@@ -68,20 +68,22 @@ def make_agent(cfg: DictConfig, env: EnvBase, iterations: int, seeds: list[int] 
     gradient steps. `seeds`: one per member (rlpipe/members.py); None: one agent from the global RNG."""
     spec = continuous_action_spec(env)
     members = 1 if seeds is None else len(seeds)
-    obs, act = observation_size(env), spec.shape[-1]
+    obs, act, keys = observation_size(env), spec.shape[-1], env_keys(env)
 
     def networks():  # actor, then the Q-networks: each member's from its own seed
-        q = [state_action_value_network(obs, act, cfg.critic.num_cells) for _ in range(cfg.num_qvalue_nets)]
+        q = [state_action_value_network(obs, act, cfg.critic.num_cells, [keys.observation, keys.action])
+             for _ in range(cfg.num_qvalue_nets)]
         return nn.ModuleDict({"actor": mlp(obs, act, list(cfg.actor.num_cells)), "q": nn.ModuleList(q)})
 
     nets = build_members(networks, seeds)
     # tanh onto the action box: low + (high - low) (tanh(x) + 1) / 2, SB3's squashed output.
-    actor = TensorDictSequential(TensorDictModule(nets["actor"], ["observation"], ["action_preactivation"]),
-                                 TanhModule(["action_preactivation"], ["action"], spec=spec))
+    actor = TensorDictSequential(TensorDictModule(nets["actor"], [keys.observation], ["action_preactivation"]),
+                                 TanhModule(["action_preactivation"], [keys.action], spec=spec))
     half_range = (spec.space.high - spec.space.low) / 2
     # Each collected action gets its own draw: every member's rows draw apart from the others'.
     exploration = AdditiveGaussianModule(spec, sigma_init=1.0, sigma_end=1.0, annealing_num_steps=1, mean=0.0,
-                                         std=(cfg.exploration_noise * half_range).tolist(), device=device)
+                                         std=(cfg.exploration_noise * half_range).tolist(), device=device,
+                                         action_key=keys.action)
     collect_policy = TensorDictSequential(actor, exploration)
 
     loss = ScaledNoiseTD3Loss(actor, list(nets["q"]), action_spec=spec, num_qvalue_nets=cfg.num_qvalue_nets,
@@ -98,13 +100,13 @@ def make_agent(cfg: DictConfig, env: EnvBase, iterations: int, seeds: list[int] 
          {"params": list(loss.qvalue_network_params.values(True, True)), "lr": cfg.critic.lr}],
         cfg.lr_end_factor, iterations * cfg.updates_per_batch)
     replay_buffer = transition_replay_buffer(cfg.buffer_size, cfg.batch_size, cfg.updates_per_batch, members,
-                                             device, n_steps=cfg.n_steps, gamma=cfg.gamma, env=env)
+                                             device, env, n_steps=cfg.n_steps, gamma=cfg.gamma)
     return Agent(
         policy=actor, collect_policy=collect_policy, loss=loss, optimizer=optimizer,
         frames_per_batch=cfg.frames_per_batch * members, updates_per_batch=cfg.updates_per_batch, members=members,
         replay_buffer=replay_buffer, init_random_frames=cfg.init_random_frames * members,
         target_updater=target_updater, schedules=schedules, max_grad_norm=cfg.max_grad_norm,
-        postproc=transition_postproc(cfg.n_steps), policy_delay=cfg.policy_delay, critic_loss=loss.critic_loss,
+        postproc=transition_postproc(cfg.n_steps, env), policy_delay=cfg.policy_delay, critic_loss=loss.critic_loss,
         # The Q-networks' parameters (and their targets') are stacked [num_qvalue_nets, K, ...] by TD3Loss.
         member_dim=lambda name: 1 if "qvalue_network_params" in name else 0,
     )
