@@ -42,10 +42,12 @@ nav:
       - What a run leaves behind: guide/outputs.md
       - Evaluate, watch, ship: guide/evaluate.md
       - "Share: a Hugging Face model folder": guide/sharing.md
+      - "Deploy: ONNX and torch.export": guide/deploy.md
       - "Trackers: W&B and MLflow": guide/tracking.md
       - Resume and crashes: guide/resume.md
       - Many seeds in one process: guide/seeds.md
       - Environments and device: guide/envs.md
+      - Add your own env: guide/custom-envs.md
       - "Scaling out: Ray, sweeps, searches": guide/scaling.md
       - "Transfer: init_from": guide/transfer.md
       - "Picking the run's agent": guide/final-policy.md

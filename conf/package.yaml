@@ -16,6 +16,7 @@ video: gif          # gif (small: shown in the card) | mp4 | none
 video_episodes: 1
 frame_step: 2       # the video keeps every n-th frame
 downscale: 2        # and every n-th pixel of each
+onnx: true          # also model.onnx (src/export.py, checked against the policy: onnx_check.json); needs the export extra
 out: null           # the model folder; null: <run>/hub (pretrained: outputs/hub/<name>)
 push: null          # a Hub repo id (<user>/<name>): upload the folder there (a token: `hf auth login` or HF_TOKEN)
 

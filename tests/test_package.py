@@ -64,8 +64,10 @@ def _config_block(card: ModelCard) -> dict:
 def test_the_card_gives_back_the_env_the_algorithm_and_eval_jsons_mean_reward(member_folder, run):
     out = member_folder["out"]
     assert out == run / "seed_1" / "hub"
-    assert sorted(p.name for p in out.iterdir()) == ["README.md", "config.yaml", "eval.json", "model.safetensors",
-                                                      "replay.gif"]
+    assert sorted(p.name for p in out.iterdir()) == ["README.md", "config.yaml", "eval.json", "model.onnx",
+                                                      "model.safetensors", "onnx_check.json", "replay.gif"]
+    assert json.loads((out / "onnx_check.json").read_text())["passed"]  # src/export.py's check of model.onnx
+    assert "onnxruntime.InferenceSession(\"model.onnx\")" in (out / "README.md").read_text()
     report = json.loads((out / "eval.json").read_text())
     assert report["episode_seeds"] == [3, 4, 5] and len(report["returns"]) == 3  # member seed 1 + the test offset
     assert report["checkpoint"] == "validated_policy.pt"  # what trainer.final_policy=validated reports
@@ -123,7 +125,8 @@ def test_the_model_folder_loads_and_acts_as_its_source(member_folder, run, tmp_p
 
 def test_a_shipped_agent_packages_and_its_folder_acts_as_it_does(tmp_path):
     done = package(compose("package", ["pretrained=dqn_mountaincar", "episodes=2", "video=none", f"out={tmp_path}"]))
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["README.md", "config.yaml", "eval.json", "model.safetensors"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["README.md", "config.yaml", "eval.json", "model.onnx",
+                                                          "model.safetensors", "onnx_check.json"]
     assert done["command"].startswith("python src/train.py algo=dqn env=mountaincar")
     text = (tmp_path / "README.md").read_text()
     assert "replay.gif" not in text and "![" not in text and 'rlpipe.load_agent(pretrained="dqn_mountaincar")' in text

@@ -7,7 +7,7 @@ _register_schemas()
 
 # The Python API (rlpipe/api.py), imported on first use: every entry point imports rlpipe, and the
 # API's imports (torch, TorchRL, Gymnasium) would slow `import rlpipe` for them all.
-_API = ("train", "load_agent", "evaluate", "TrainResult", "TrainedAgent")
+_API = ("train", "load_agent", "evaluate", "export", "TrainResult", "TrainedAgent")
 
 
 def __getattr__(name: str):

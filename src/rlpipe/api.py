@@ -169,6 +169,20 @@ def evaluate(*, run: str | Path | None = None, pretrained: str | None = None, ch
         key: str(value) if isinstance(value, Path) else value for key, value in given.items()}))
 
 
+def export(*, run: str | Path | None = None, pretrained: str | None = None, member: int | None = None,
+           checkpoint: str | Path = "latest", format: str = "onnx", out: str | Path | None = None,
+           overwrite: bool = False) -> dict:
+    """`python src/export.py` from Python (options and defaults: conf/export.yaml): writes the
+    exported policy and its check.json, and returns the check ("file": the exported file). A check
+    that does not hold, or a bad run, raises AgentLoadError."""
+    from rlpipe.deployment import export as export_policy
+
+    given = {"run": run, "pretrained": pretrained, "member": member, "checkpoint": checkpoint, "format": format,
+             "out": out, "overwrite": overwrite}
+    return export_policy(OmegaConf.merge(compose("export", []), {
+        key: str(value) if isinstance(value, Path) else value for key, value in given.items()}))
+
+
 def load_agent(*, run: str | Path | None = None, pretrained: str | None = None,
                checkpoint: str | Path = "latest") -> TrainedAgent:
     """A run's agent (`run=`, at `checkpoint=` latest, best, validated or a file), a model folder's
@@ -186,17 +200,20 @@ class ObservationFeed(EnvBase):
     state's primer and InitTracker's episode starts). It never ends an episode: the caller's env does."""
 
     def __init__(self, like: EnvBase):
+        from rlpipe.envs import env_keys
+
         super().__init__(batch_size=like.batch_size, device=like.device)
         self.full_observation_spec = like.full_observation_spec.clone()
         self.full_action_spec = like.full_action_spec.clone()
         self.full_reward_spec = like.full_reward_spec.clone()
         self.full_done_spec = like.full_done_spec.clone()
+        self.observation_key = env_keys(like).observation
         self.observation: torch.Tensor | None = None
 
     def _output(self, reward: bool):
         out = self.full_done_spec.zero()  # not done
         out.update(self.full_observation_spec.zero())
-        out.set("observation", self.observation)
+        out.set(self.observation_key, self.observation)
         if reward:
             out.update(self.full_reward_spec.zero())
         return out
@@ -227,9 +244,10 @@ class TrainedAgent:
         self._feed = ObservationFeed(real.base_env)
         self._env = TransformedEnv(self._feed, real.transform.clone())
         real.close()
-        obs_spec = self._feed.full_observation_spec["observation"]
+        obs_spec = self._feed.full_observation_spec[self._feed.observation_key]
         self._obs_shape, self._obs_dtype = obs_spec.shape, obs_spec.dtype
-        action = self._feed.full_action_spec["action"]
+        self._action_key = self._feed.action_key
+        action = self._feed.full_action_spec[self._action_key]
         self._one_hot = type(action).__name__.startswith("OneHot")
         self._discrete = is_discrete(action)
         self._action_shape = action.shape[len(self._feed.batch_size):]
@@ -269,7 +287,7 @@ class TrainedAgent:
             _, td = self._env.step_and_maybe_reset(self._td)
         with set_exploration_type(ExplorationType.DETERMINISTIC):
             self._td = self.policy(td)
-        action = self._td["action"]
+        action = self._td[self._action_key]
         if self._one_hot:
             return int(action.reshape(-1, action.shape[-1]).argmax(-1).item())
         if self._discrete:

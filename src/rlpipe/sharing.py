@@ -27,6 +27,7 @@ from rlpipe.saved_agents import MODEL_FILE, PRETRAINED_DIR, SavedAgent, is_membe
 from rlpipe.seeding import SEED_OFFSETS
 
 CARD, EVAL = "README.md", "eval.json"
+ONNX_FILE, ONNX_CHECK = "model.onnx", "onnx_check.json"  # src/export.py's file and check
 COSMETIC = ("trainer.progress_bar",)  # keys that do not change what is trained (src/plot.py drops them too)
 CHECKPOINT_OF = {"validated": "validated", "best_eval": "best", "last": "latest"}  # trainer.final_policy's file
 
@@ -63,6 +64,9 @@ def package(cfg: DictConfig) -> dict:
     write_model_file(out / MODEL_FILE, saved)
     (out / "config.yaml").write_text(OmegaConf.to_yaml(saved.cfg, resolve=True))
     files = [CARD, MODEL_FILE, "config.yaml", EVAL]
+    onnx = onnx_file(cfg, checkpoint, out) if cfg.get("onnx", True) else None
+    if onnx is not None:
+        files += [ONNX_FILE, ONNX_CHECK]
     if cfg.video != "none":
         from rlpipe.video import record_episodes
 
@@ -74,9 +78,25 @@ def package(cfg: DictConfig) -> dict:
         write_json(out / EVAL, report)
         files.append(report["video"]["path"])
     command, notes = training_command(source_dir, saved.cfg)
-    (out / CARD).write_text(model_card(saved, report, command, notes, cfg.pretrained, cfg.push))
+    (out / CARD).write_text(model_card(saved, report, command, notes, cfg.pretrained, cfg.push, onnx))
     url = push(out, cfg.push, files) if cfg.push else None
     return {"out": out, "files": files, "report": report, "command": command, "url": url}
+
+
+def onnx_file(cfg: DictConfig, checkpoint: str, out: Path) -> dict:
+    """model.onnx, as src/export.py writes and checks it, and its check (onnx_check.json)."""
+    import shutil
+    import tempfile
+
+    from rlpipe.deployment import export
+
+    with tempfile.TemporaryDirectory() as tmp:
+        check = export(OmegaConf.create({"run": cfg.run, "pretrained": cfg.pretrained, "member": None,
+                                         "checkpoint": checkpoint, "format": "onnx", "out": tmp, "overwrite": True}))
+        shutil.move(Path(tmp) / ONNX_FILE, out / ONNX_FILE)
+    check["file"] = ONNX_FILE
+    write_json(out / ONNX_CHECK, check)
+    return check
 
 
 def holds_an_agent(directory: Path) -> bool:
@@ -240,8 +260,9 @@ def mean_reward(report: dict) -> str:
     return f"{report['mean']:.2f} +/- {report['std']:.2f}"
 
 
-def usage_section(pretrained: str | None, repo_id: str | None) -> list[str]:
-    """The card's "Usage": loading the folder (or the Hub repo) and playing an episode."""
+def usage_section(pretrained: str | None, repo_id: str | None, onnx: bool = False) -> list[str]:
+    """The card's "Usage": loading the folder (or the Hub repo) and playing an episode; with
+    `onnx`, how onnxruntime alone plays model.onnx."""
     folder = f'snapshot_download("{repo_id}")' if repo_id else '"path/to/this/folder"'
     shipped = f'  # or, shipped with rlpipe: rlpipe.load_agent(pretrained="{pretrained}")' if pretrained else ""
     return ["## Usage", "", "```python", "import rlpipe",
@@ -249,16 +270,24 @@ def usage_section(pretrained: str | None, repo_id: str | None) -> list[str]:
             f"agent = rlpipe.load_agent(run={folder}){shipped}", "env = agent.make_env()", "obs, _ = env.reset(seed=0)",
             "agent.reset(); done = False", "while not done:",
             "    obs, reward, terminated, truncated, _ = env.step(agent.act(obs))",
-            "    done = terminated or truncated", "```", ""]
+            "    done = terminated or truncated", "```", "",
+            *([f"Without torch: `{ONNX_FILE}` takes a batch of raw observations (`observation`, float32) and gives "
+               "the actions (`action`) with onnxruntime alone, e.g. `onnxruntime.InferenceSession(\"model.onnx\")"
+               ".run(None, {\"observation\": obs[None].astype(\"float32\")})[0][0]`; rlpipe's docs, "
+               "\"Deploy\", play it in a Gymnasium loop.", ""] if onnx else [])]
 
 
-def files_section(saved: SavedAgent, video: dict | None) -> list[str]:
+def files_section(saved: SavedAgent, video: dict | None, onnx: dict | None) -> list[str]:
     """The card's "Files": one line each."""
     files = [f"- `{MODEL_FILE}`: the policy's weights"
              + (" and the observation statistics it normalises by" if saved.agent.observation_stats is not None
                 else "") + " (safetensors: tensors only, nothing unpickled)",
              "- `config.yaml`: the run's resolved config, which rebuilds the env and the networks",
              f"- `{EVAL}`: the evaluation report (every episode's seed, return and length)"]
+    if onnx:
+        files += [f"- `{ONNX_FILE}`: the policy for onnxruntime, observation to action, with its normalisation "
+                  "inside (src/export.py)", f"- `{ONNX_CHECK}`: that file against the PyTorch policy on "
+                  f"{onnx['observations']} observations from real episodes"]
     if video:
         episodes = "one episode" if len(video["returns"]) == 1 else f"{len(video['returns'])} episodes"
         files.append(f"- `{video['path']}`: {episodes} filmed from seed {video['seed']} (Gymnasium's renderer), "
@@ -267,7 +296,7 @@ def files_section(saved: SavedAgent, video: dict | None) -> list[str]:
 
 
 def model_card(saved: SavedAgent, report: dict, command: str, notes: list[str], pretrained: str | None,
-               repo_id: str | None) -> str:
+               repo_id: str | None, onnx: dict | None = None) -> str:
     """README.md: YAML metadata (library, tags, the evaluation as model-index) and the card's body."""
     from huggingface_hub import EvalResult, ModelCard, ModelCardData
 
@@ -311,12 +340,12 @@ def model_card(saved: SavedAgent, report: dict, command: str, notes: list[str], 
         "",
         " ".join(notes),
         "",
-        *usage_section(pretrained, repo_id),
+        *usage_section(pretrained, repo_id, onnx is not None),
         f"`python src/evaluate.py run=<this folder> episodes={n}{again}` repeats the evaluation above.",
         "",
         "## Files",
         "",
-        *files_section(saved, video),
+        *files_section(saved, video, onnx),
         "",
         "## Config",
         "",

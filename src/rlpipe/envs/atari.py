@@ -31,6 +31,7 @@ env's time limit is that many times 4 frames (27,000 x 4 = 108,000, the protocol
 from __future__ import annotations
 
 import difflib
+import json
 
 import gymnasium as gym
 import torch
@@ -234,6 +235,13 @@ class Atari(EnvFamily):
 
     def transforms(self, cfg, base: EnvBase, train: bool, copies: int) -> list[Transform]:
         return transforms(cfg, train, vector=copies > 1)
+
+    def deployment_metadata(self, cfg) -> dict[str, str]:
+        """The preprocessing before the graph's frame stack (`make_gym_env`), as JSON."""
+        a = cfg.atari
+        return {"atari": json.dumps({"id": env_id(cfg.game), "noop_max": a.noop_max, "frame_skip": a.frame_skip,
+                                     "screen_size": a.screen_size, "frame_stack": a.frame_stack,
+                                     "fire_reset": a.fire_reset})}
 
     def prepare_agent(self, agent, train_env: EnvBase) -> None:
         """A lost life ends the value targets' episode: whatever reads episode ends (the loss, or the

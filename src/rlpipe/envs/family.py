@@ -68,6 +68,10 @@ class EnvFamily:
         """Entries an evaluation report adds for this family (Atari: its lengths in frames)."""
         return {}
 
+    def deployment_metadata(self, cfg) -> dict[str, str]:
+        """What an exported policy's user must do before its graph (src/export.py's metadata)."""
+        return {}
+
     def frames_label(self, cfg) -> str:
         """What a trainer frame is, for a curve's x axis."""
         return "Frames"
@@ -128,12 +132,21 @@ def _layers(gym_env) -> list:
 
 def gymnasium_id_check(name: str, key: str) -> None:
     """One line for an id Gymnasium does not know (with its "did you mean") or whose simulator is not
-    installed (MuJoCo, Box2D: Gymnasium names the pip extra), before anything is built."""
+    installed (MuJoCo, Box2D: Gymnasium names the pip extra), before anything is built. A user's env
+    is `module:EnvId-v0`, as `gym.make` takes it: the module, which registers the id, is imported first."""
+    import importlib
+
     import gymnasium as gym
     from gymnasium.envs.registration import load_env_creator
 
+    module, _, env_id = name.rpartition(":")
+    if module:
+        try:
+            importlib.import_module(module)
+        except ImportError as e:
+            raise ConfigError(f"{key}={name!r}: its module {module!r} does not import ({e})") from None
     try:
-        entry_point = gym.spec(name).entry_point
+        entry_point = gym.spec(env_id).entry_point
         if isinstance(entry_point, str):
             load_env_creator(entry_point)  # imports the env's module: mujoco, Box2D
     except gym.error.DependencyNotInstalled as e:
