@@ -17,6 +17,8 @@ import sys
 import tempfile
 from pathlib import Path
 
+import numpy as np
+
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src"))
 FIRST_SEED = 20_000  # unseen: the shipped cards' episodes are seeds 1000-1099 or the run's seed + 2
@@ -107,6 +109,20 @@ def play_without_torch(model: Path, episodes: int, seed: int, workdir: Path) -> 
     return json.loads(done.stdout)
 
 
+def episode_differences(played: list[float], evaluated: list[float]) -> list[float]:
+    """evaluate.py reports float32 returns: the player's float64 sums are compared as float32."""
+    return [abs(float(np.float32(a)) - b) for a, b in zip(played, evaluated, strict=True)]
+
+
+def rescore(path: Path) -> None:
+    """Recomputes a written row's episode differences from the returns it holds."""
+    row = json.loads(path.read_text())
+    diffs = episode_differences(row["data"]["onnx_returns"], row["data"]["evaluate_returns"])
+    row["values"]["largest episode difference"] = f"{max(diffs):.3g}"
+    row["data"]["identical"] = max(diffs) == 0.0
+    path.write_text(json.dumps(row, indent=2) + "\n")
+
+
 def agent_row(name: str, episodes: int, workdir: Path) -> dict:
     import rlpipe
 
@@ -115,7 +131,7 @@ def agent_row(name: str, episodes: int, workdir: Path) -> dict:
     model = Path(checks["onnx"]["file"])
     played = play_without_torch(model, episodes, FIRST_SEED, workdir)
     evaluated = rlpipe.evaluate(pretrained=name, episodes=episodes, seed=FIRST_SEED, out=workdir / name)
-    diffs = [abs(a - b) for a, b in zip(played, evaluated["returns"], strict=True)]
+    diffs = episode_differences(played, evaluated["returns"])
     discrete = "max_abs_difference" not in checks["onnx"]
 
     def agreement(check: dict) -> str:
@@ -139,7 +155,12 @@ def main() -> None:
     parser.add_argument("--agents", nargs="*", default=pretrained_names())
     parser.add_argument("--episodes", type=int, default=10)
     parser.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "results" / "export")
+    parser.add_argument("--rescore", action="store_true", help="recompute the written rows' differences only")
     args = parser.parse_args()
+    if args.rescore:
+        for name in args.agents:
+            rescore(args.out / f"{name}.json")
+        return
     commit = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--short", "HEAD"], capture_output=True,
                             text=True).stdout.strip()
     args.out.mkdir(parents=True, exist_ok=True)
