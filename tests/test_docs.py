@@ -23,7 +23,8 @@ DOCS = [ROOT / "README.md", *sorted((ROOT / "docs").rglob("*.md"))]
 FENCE = re.compile(r"^```[^\n]*\n(.*?)^```", re.DOTALL | re.MULTILINE)
 SCRIPT = re.compile(r"\bpython3? src/(\w+)\.py\b")
 # Which config each entry point composes (its @hydra.main); report.py takes a directory instead.
-CONFIG_OF = {"train": "config", "search": "config", "evaluate": "evaluate", "plot": "plot", "package": "package"}
+CONFIG_OF = {"train": "config", "search": "config", "evaluate": "evaluate", "plot": "plot", "package": "package",
+             "export": "export"}
 
 
 def _rel(path) -> str:
