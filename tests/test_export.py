@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 import torch
 
-from conftest import ROOT, SMALL, run_train
+from conftest import ROOT, SMALL, compose_config, run_train
 from rlpipe.errors import AgentLoadError
 
 pytest.importorskip("onnxruntime")
@@ -122,3 +122,39 @@ def test_bad_input_is_one_line(normalised_run, tmp_path):
     cli = subprocess.run([sys.executable, str(ROOT / "src" / "export.py"), "pretrained=sac_pendulum", "format=x"],
                          capture_output=True, text=True, timeout=120)
     assert cli.returncode == 2 and cli.stderr.strip() == "export: format='x': use onnx, pt2, aoti"
+
+
+def test_the_benchmark_plays_a_continuous_agent_without_torch(tmp_path):
+    """benchmarks/export_shipped.py's short mode: sac_pendulum in both formats, its ONNX file played
+    by onnxruntime alone beside src/evaluate.py on the same two seeds."""
+    import json
+
+    subprocess.run([sys.executable, str(ROOT / "benchmarks" / "export_shipped.py"), "--agents", "sac_pendulum",
+                    "--episodes", "2", "--out", str(tmp_path)], capture_output=True, text=True, timeout=600, check=True)
+    row = json.loads((tmp_path / "sac_pendulum.json").read_text())
+    assert all(check["passed"] for check in row["data"]["checks"].values())
+    played, evaluated = row["data"]["onnx_returns"], row["data"]["evaluate_returns"]
+    assert len(played) == 2 and max(abs(a - b) for a, b in zip(played, evaluated, strict=True)) < 0.01
+
+
+@pytest.mark.parametrize("algo, overrides, refused", [
+    ("dqn", ["algo.distributional.enabled=true", "algo.double_dqn=true", "algo.q_network.noisy=true",
+             "algo.n_steps=1"], None),
+    ("a2c", ["algo.actor.network=gru", "algo.actor.num_cells=[16]"], "a recurrent actor's state"),
+], ids=["c51_noisy", "recurrent"])
+def test_c51_with_noisy_layers_exports_and_a_recurrent_actor_is_refused(tmp_path, algo, overrides, refused):
+    """C51's greedy action is the argmax of its expected values, noisy layers play their means
+    (DETERMINISTIC), as evaluation plays them; a recurrent actor's state is refused in one line."""
+    from rlpipe.trainer import train
+
+    cfg = compose_config([f"algo={algo}", "env=cartpole", "trainer.iterations=20", "trainer.eval_every=10",
+                          "trainer.log_every=10", "trainer.eval_episodes=1", "trainer.final_eval_episodes=1",
+                          "trainer.validation_episodes=1", "trainer.compile=false", "trainer.progress_bar=false",
+                          *(["algo.init_random_frames=64"] if algo == "dqn" else []), *overrides])
+    train(cfg, tmp_path / "run")
+    if refused is None:
+        report = export(run=tmp_path / "run", format="onnx")
+        assert report["passed"] and report["observations"] == 1000
+    else:
+        with pytest.raises(AgentLoadError, match=refused):
+            export(run=tmp_path / "run", format="onnx")

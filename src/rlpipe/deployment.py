@@ -21,6 +21,7 @@ from omegaconf import DictConfig, open_dict
 from tensordict import TensorDict
 from torch import nn
 from torchrl.envs import EnvBase, ExplorationType, ObservationNorm, set_exploration_type
+from torchrl.modules.tensordict_module.actors import DistributionalQValueModule
 
 from rlpipe.envs import bounds_normalization, env_keys, family_of, is_discrete, make_env
 from rlpipe.errors import AgentLoadError
@@ -55,6 +56,16 @@ class Standardise(nn.Module):
             bound = self.clip.to(x)
             y = torch.maximum(torch.minimum(y, bound), -bound)
         return y
+
+
+class TracedDistributionalQValue(DistributionalQValueModule):
+    """C51's greedy action as TorchRL computes it (the argmax of the support's expectation), without
+    its check that the inputs are log-probabilities: a branch on the data, which torch.export cannot
+    trace. The inputs are the network's log-softmax, so the check holds by construction."""
+
+    def _support_expected(self, log_softmax_values: torch.Tensor, support=None) -> torch.Tensor:
+        support = (self.support if support is None else support).to(log_softmax_values.device)
+        return (log_softmax_values.exp() * support.unsqueeze(-1)).sum(-2)
 
 
 class DeployedPolicy(nn.Module):
@@ -113,6 +124,9 @@ def deployed_policy(saved: SavedAgent) -> DeployedPolicy:
             raise AgentLoadError(f"algo={cfg.algo.name}: its policy needs {type(transform).__name__} in every env it "
                                  "acts in (a recurrent actor's state): its export is not supported")
         normalisers.append(Standardise(transform))
+    for module in agent.policy.modules():
+        if type(module) is DistributionalQValueModule:
+            module.__class__ = TracedDistributionalQValue  # same state, same maths
     policy = DeployedPolicy(normalisers, agent.policy, agent.keys.observation, agent.keys.action)
     return policy.eval()
 
