@@ -115,8 +115,11 @@ def episode_differences(played: list[float], evaluated: list[float]) -> list[flo
 
 
 def rescore(path: Path) -> None:
-    """Recomputes a written row's episode differences from the returns it holds."""
+    """Recomputes a written row's episode differences from the returns it holds (its files named
+    without their directory)."""
     row = json.loads(path.read_text())
+    for check in row["data"]["checks"].values():
+        check["file"] = Path(check["file"]).name
     diffs = episode_differences(row["data"]["onnx_returns"], row["data"]["evaluate_returns"])
     row["values"]["largest episode difference"] = f"{max(diffs):.3g}"
     row["data"]["identical"] = max(diffs) == 0.0
@@ -138,6 +141,8 @@ def agent_row(name: str, episodes: int, workdir: Path) -> dict:
         return (f"{check['differing_actions']} differ ({check['near_ties']} near-ties)" if discrete
                 else f"max {check['max_abs_difference']:.1e}")
 
+    for check in checks.values():  # the file as the row names it: no path of this machine
+        check["file"] = Path(check["file"]).name
     return {
         "values": {"agent": f"`{name}`", "ONNX check": agreement(checks["onnx"]), "pt2 check": agreement(checks["pt2"]),
                    f"evaluate.py, {episodes} episodes": f"{evaluated['mean']:.1f} +- {evaluated['std']:.1f}",

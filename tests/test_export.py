@@ -35,7 +35,9 @@ def test_a_shipped_agent_in_onnx_plays_its_evaluation_episodes_without_torch(tmp
 
     report = export(pretrained="dqn_lunarlander", format="onnx", out=tmp_path / "onnx")
     assert report["passed"] and report["observations"] == 1000 and report["differing_outside_ties"] == 0
-    meta = {p.key: p.value for p in onnx.load(report["file"]).metadata_props}
+    model = onnx.load(report["file"])
+    assert not [p for n in model.graph.node for p in n.metadata_props if p.key == "pkg.torch.onnx.stack_trace"]
+    meta = {p.key: p.value for p in model.metadata_props}
     assert meta["env_id"] == "LunarLander-v3" and meta["action_space"] == "[batch] discrete(4) int64"
     assert meta["version_torch"] == torch.__version__ and int(meta["opset"]) >= 17
     script = tmp_path / "play_onnx.py"

@@ -218,6 +218,10 @@ def write(policy: nn.Module, example: torch.Tensor, fmt: str, path: Path, metada
                           dynamic_shapes={"observation": batch}, opset_version=OPSET, dynamo=True,
                           external_data=False, verbose=False)
         model = onnx.load(str(path))
+        for node in model.graph.node:  # the exporter's per-node Python stack traces name this machine's paths
+            kept = [p for p in node.metadata_props if p.key != "pkg.torch.onnx.stack_trace"]
+            del node.metadata_props[:]
+            node.metadata_props.extend(kept)
         for key, value in metadata.items():
             model.metadata_props.add(key=key, value=value)
         onnx.save(model, str(path))
@@ -288,7 +292,7 @@ def export(cfg: DictConfig) -> dict:
     got = run_exported(path, cfg.format, observations if stacked else observations[0])
     report = {"file": str(path), "format": cfg.format, **check(policies, got if stacked else got[None], observations,
                                                                 discrete), "metadata": metadata}
-    write_json(out / "check.json", report)
+    write_json(out / "check.json", {**report, "file": path.name})  # beside the file: named relative to itself
     if not report["passed"]:
         raise AgentLoadError(f"the exported {cfg.format} graph does not match the PyTorch policy: {out / 'check.json'}")
     return report
