@@ -53,7 +53,7 @@ def evaluate(cfg: DictConfig) -> dict:
     episodes = run_episodes(env, policy, run_cfg.env.max_episode_steps)
     env.close()
     returns = episodes["returns"]
-    success = run_cfg.env.get("success")  # absent from configs saved before env.success existed
+    success = run_cfg.env.get("success")  # None where a saved config has no env.success
     report = {
         "source": str(cfg.run or f"pretrained={cfg.pretrained}"), "checkpoint": portable_path(saved.checkpoint, cfg),
         "checkpoint_iteration": saved.iteration, "policy": cfg.policy, "algo": run_cfg.algo.name,

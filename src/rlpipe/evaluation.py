@@ -21,8 +21,8 @@ def run_episodes(env: EnvBase, policy, max_episode_steps: int, seed: list[int] |
     every step (an Atari game's 27,000 steps of 84x84x4 frames are 1.5 GB per copy) and runs to
     `max_episode_steps` whatever the copies did. `seed`: one per copy, reset with (then each copy's
     episode depends on its seed alone, not on how long the other copies' episodes ran before).
-    `to_limit`: step `max_episode_steps` all the same, as older builds did
-    (`trainer.eval_seeds=continued`: the copies' streams then run on exactly as they did).
+    `to_limit`: step `max_episode_steps` all the same (`trainer.eval_seeds=continued`: each copy's
+    stream then advances by the same number of steps at every evaluation).
     """
     with set_exploration_type(ExplorationType.DETERMINISTIC):
         td = env.reset() if seed is None else env.reset(seed=seed if len(seed) > 1 else seed[0])

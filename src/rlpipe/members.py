@@ -10,7 +10,7 @@ collector, the replay buffer, the loss) is paid once for all K. Nothing mixes me
   exactly its solo gradient; gradient clipping is per member (`clip_grad_norm_per_member`);
 - each member draws its own replay indices over its own transitions (`MemberSampler`).
 
-With K=1 the trainer builds today's plain networks (`nn.Linear`), so one seed gives the same numbers
+With K=1 the trainer builds plain networks (`nn.Linear`), so one seed gives the same numbers
 as before the seed dimension existed.
 """
 

@@ -50,7 +50,7 @@ class GaussianHeads(nn.Module):
         self.min_scale = min_scale
         low = -torch.ones(action_dim) if low is None else torch.as_tensor(low, dtype=torch.float32)
         high = torch.ones(action_dim) if high is None else torch.as_tensor(high, dtype=torch.float32)
-        # Not persistent: agents saved before the mapping existed (all with [-1, 1] bounds) still load.
+        # Not persistent: saved agents without it in their state (all with [-1, 1] bounds) load.
         self.register_buffer("loc_half_range", (high - low) / 2, persistent=False)
         self.register_buffer("loc_middle", (high + low) / 2, persistent=False)
 

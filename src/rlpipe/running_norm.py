@@ -153,7 +153,7 @@ class MemberRunningNorm(Transform):
 
 def from_config(cfg: DictConfig, members: int, size: int) -> RunningNorm | None:
     """The run's statistics (`cfg.env.running_norm`), or None with both normalisations off."""
-    c = cfg.env.get("running_norm")  # configs saved before it existed have none
+    c = cfg.env.get("running_norm")  # None where a saved config has none
     if c is None or not (c.observation or c.reward):
         return None
     return RunningNorm(members, size, cfg.env.num_envs, observation=c.observation, reward=c.reward,
